@@ -1,0 +1,20 @@
+"""corl-inspect: assemble batched RL environments from YAML experiment files of plugins."""
+from gymnasium.envs.registration import register, registry as _gym_registry
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import Experiment, load_experiment
+from corl_inspect.single_env import ExperimentEnv
+from corl_inspect.vector_env import ExperimentVectorEnv, make_env
+
+GYM_ID = "corl_inspect/Inspection-v0"
+if GYM_ID not in _gym_registry:
+    register(id=GYM_ID, entry_point="corl_inspect.single_env:ExperimentEnv")
+
+__all__ = [
+    "Experiment",
+    "ExperimentEnv",
+    "ExperimentError",
+    "ExperimentVectorEnv",
+    "load_experiment",
+    "make_env",
+]

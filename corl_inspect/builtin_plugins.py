@@ -1,0 +1,120 @@
+"""Domain-free plugins every experiment may use: copy a state, scale a signal, a time limit,
+a reward paid when a done fires."""
+from __future__ import annotations
+
+from typing import Literal, Union
+
+import numpy as np
+from gymnasium import spaces
+from pydantic import Field
+
+from corl_inspect.plugin import (
+    BuildContext, ComponentKey, Done, Glue, Params, Reward, Sensor, SignalRef, Signals, read_signal,
+)
+
+
+class SimStateParams(Params):
+    field: str = Field(description="name of a simulator state array")
+
+
+class SimState(Sensor):
+    """A perfect sensor: outputs one simulator state array as `value`."""
+
+    name = "sim_state"
+    Params = SimStateParams
+
+    def __init__(self, params: SimStateParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        known = context.simulator.state_spaces()
+        if params.field not in known:
+            raise ValueError(f"the simulator has no state {params.field!r}; it has {', '.join(known)}")
+        self._space = known[params.field]
+
+    def output_spaces(self) -> dict[str, spaces.Box]:
+        return {"value": self._space}
+
+    def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
+        return {"value": signals["sim"][self.params.field]}
+
+
+class ScaledParams(Params):
+    source: SignalRef
+    scale: Union[float, list[float], Literal["high"]] = Field(
+        1.0, description="factor, one factor per element, or 'high' to divide by the signal's upper bound"
+    )
+
+
+class Scaled(Glue):
+    """Observation slice `scale * signal`, flattened per copy."""
+
+    name = "scaled"
+    Params = ScaledParams
+
+    def inputs(self) -> dict[str, str]:
+        return {"source": self.params.source}
+
+    def _factor(self, space: spaces.Box) -> np.ndarray:
+        size = int(np.prod(space.shape))
+        scale = self.params.scale
+        if scale == "high":
+            high = np.ravel(np.broadcast_to(space.high, space.shape)).astype(float)
+            if not np.all(np.isfinite(high) & (high > 0)):
+                raise ValueError(f"scale 'high' needs a finite positive upper bound, {self.params.source} has {high}")
+            return 1.0 / high
+        factor = np.ravel(np.asarray(scale, dtype=float))
+        if factor.size not in (1, size):
+            raise ValueError(f"scale has {factor.size} factors; {self.params.source} has {size} elements")
+        return np.broadcast_to(factor, (size,)).copy()
+
+    def space(self, signal_spaces) -> spaces.Box:
+        source, field = self.params.source.split(".", 1)
+        src = signal_spaces[source][field]
+        self._scale = self._factor(src)
+        with np.errstate(invalid="ignore"):
+            ends = np.stack([np.ravel(np.broadcast_to(src.low, src.shape)) * self._scale,
+                             np.ravel(np.broadcast_to(src.high, src.shape)) * self._scale])
+        low, high = ends.min(0), ends.max(0)  # 0 * inf gives nan: such an end is unbounded
+        low, high = np.where(np.isnan(low), -np.inf, low), np.where(np.isnan(high), np.inf, high)
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+    def observe(self, signals: Signals) -> np.ndarray:
+        value = read_signal(signals, self.params.source)
+        return value.reshape(value.shape[0], -1) * self._scale
+
+
+class MaxStepsParams(Params):
+    steps: int = Field(gt=0, description="episode length limit, in steps")
+
+
+class MaxSteps(Done):
+    """Truncation once an episode has run `steps` steps."""
+
+    name = "max_steps"
+    Params = MaxStepsParams
+    truncates = True
+    tunable = ("steps",)
+
+    def check(self, signals: Signals) -> np.ndarray:
+        return signals["episode"]["step"] >= self.params.steps
+
+
+class DoneRewardParams(Params):
+    done: ComponentKey = Field(description="key of an entry under env.dones")
+    value: float = Field(description="reward paid on the step that done fires")
+
+
+class DoneReward(Reward):
+    """`value` on the step where the named done fires (a crash penalty, a success bonus)."""
+
+    name = "done_reward"
+    Params = DoneRewardParams
+    tunable = ("value",)
+
+    def inputs(self) -> dict[str, str]:
+        return {"done": f"dones.{self.params.done}"}
+
+    def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
+        return np.where(dones[self.params.done], self.params.value, 0.0)
+
+
+PLUGINS = (SimState, Scaled, MaxSteps, DoneReward)

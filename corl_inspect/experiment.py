@@ -1,0 +1,137 @@
+"""`load_experiment`: files and overrides -> a validated, immutable `Experiment`.
+
+Checks happen in three layers, each failing with one `ExperimentError` that names the file,
+the key path, what was given and what is allowed: the file's shape (`schema`), each plugin's
+own parameters (its pydantic model), and the references between plugins (a dry assembly of
+one copy). Loading builds nothing that outlives the call.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+from pydantic import ValidationError
+
+from corl_inspect.errors import ExperimentError, key_path
+from corl_inspect.plugin import Params, Plugin
+from corl_inspect.registry import Registry
+from corl_inspect.schema import IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec
+from corl_inspect.yaml_loader import Origins, load_yaml, origin_of
+
+
+@dataclass(frozen=True)
+class Component:
+    """One configured plugin: where it sits in the file, its class and its checked parameters."""
+
+    section: str  # "simulator", "rewards", ...
+    key: str  # its name within the section
+    plugin: type[Plugin]
+    params: Params
+
+    @property
+    def path(self) -> str:
+        return "env.simulator" if self.section == "simulator" else f"env.{self.section}.{self.key}"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    data: Mapping[str, Any]  # the resolved file content, after extends, includes and overrides
+    origins: Origins
+    registry: Registry
+    components: Mapping[str, tuple[Component, ...]]  # section -> components in file order
+    info: Mapping[str, str]
+
+    @property
+    def simulator(self) -> Component:
+        return self.components["simulator"][0]
+
+    def section(self, name: str) -> tuple[Component, ...]:
+        return self.components[name]
+
+    def error(self, loc: Sequence, problem: str, **details: Any) -> ExperimentError:
+        """An error about key path `loc`, naming the file (or override) that set it."""
+        return ExperimentError(problem, file=origin_of(self.origins, tuple(loc)), key=key_path(loc), **details)
+
+    def to_yaml(self) -> str:
+        """The resolved experiment as one self-contained YAML document."""
+        return yaml.safe_dump(_plain(self.data), sort_keys=False)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _validation_error(exc: ValidationError, prefix: tuple, origins: Origins, model: type | None = None) -> ExperimentError:
+    first = exc.errors()[0]
+    loc = (*prefix, *first["loc"])
+    allowed = None
+    if first["type"] == "extra_forbidden" and model is not None:
+        allowed = "keys " + ", ".join(["plugin", *model.model_fields]) if prefix[:1] == ("env",) else ", ".join(model.model_fields)
+    elif first["type"] == "missing":
+        allowed = None
+    more = len(exc.errors()) - 1
+    problem = first["msg"] + (f" (and {more} more problem{'s' if more > 1 else ''})" if more else "")
+    return ExperimentError(problem, file=origin_of(origins, loc), key=key_path(loc),
+                           given=first.get("input") if first["type"] != "missing" else None, allowed=allowed)
+
+
+def _component(section: str, key: str, raw: Any, registry: Registry, origins: Origins) -> Component:
+    loc = ("env", section) if section == "simulator" else ("env", section, key)
+    file = origin_of(origins, loc)
+    kind = "simulator" if section == "simulator" else SECTION_KINDS[section]
+    if section != "simulator" and not (isinstance(key, str) and re.fullmatch(IDENTIFIER, key)):
+        raise ExperimentError("component names must be identifiers", file=file, key=key_path(loc), given=key,
+                              allowed="letters, digits and _, not starting with a digit")
+    if section in ("actuators", "sensors") and key in RESERVED_SOURCES:
+        raise ExperimentError("this name is reserved for a built-in signal source", file=file, key=key_path(loc),
+                              given=key, allowed=f"any identifier but {', '.join(RESERVED_SOURCES)}")
+    if not isinstance(raw, dict) or "plugin" not in raw:
+        raise ExperimentError(f"a {kind} needs 'plugin: NAME'", file=file, key=key_path((*loc, "plugin")),
+                              given=raw, allowed=", ".join(registry.names(kind)))
+    params = dict(raw)
+    name = params.pop("plugin")
+    try:
+        plugin = registry.get(kind, name, key=key_path((*loc, "plugin")))
+    except ExperimentError as exc:
+        raise exc.located(origin_of(origins, (*loc, "plugin"))) from None
+    try:
+        checked = plugin.Params.model_validate(params)
+    except ValidationError as exc:
+        raise _validation_error(exc, loc, origins, plugin.Params) from None
+    return Component(section, key, plugin, checked)
+
+
+def load_experiment(
+    paths: str | Path | Sequence[str | Path],
+    overrides: Sequence[str] = (),
+    check_references: bool = True,
+) -> Experiment:
+    """Load one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides."""
+    path_list = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    data, origins = load_yaml(path_list, list(overrides))
+    try:
+        spec = ExperimentSpec.model_validate(data)
+    except ValidationError as exc:
+        raise _validation_error(exc, (), origins, ExperimentSpec) from None
+    registry = Registry.from_modules(spec.plugins)
+    env = spec.env
+    components: dict[str, tuple[Component, ...]] = {
+        "simulator": (_component("simulator", "simulator", env.simulator, registry, origins),)
+    }
+    for section in SECTION_KINDS:
+        entries = getattr(env, section)
+        components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
+    experiment = Experiment(spec.name, data, origins, registry, components, dict(env.info))
+    if check_references:
+        from corl_inspect.assembly import assemble
+
+        assemble(experiment, num_envs=1)
+    return experiment

@@ -1,0 +1,82 @@
+"""Which plugin classes an experiment may name: built from explicit module lists, never global.
+
+A plugin module lists its classes in a module-level `PLUGINS` tuple. A registry is made from
+the framework's built-ins, the modules named by installed packages' entry points (group
+`corl_inspect.plugins`, each pointing at such a module) and the modules an experiment lists
+under `plugins:`. Two different classes under one kind and name are an error, never a guess.
+"""
+from __future__ import annotations
+
+import difflib
+import importlib
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from types import MappingProxyType
+from typing import Iterable, Mapping
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.plugin import PLUGIN_KINDS, Plugin
+
+ENTRY_POINT_GROUP = "corl_inspect.plugins"
+BUILTIN_MODULES = ("corl_inspect.builtin_plugins",)
+
+
+def _module_plugins(module_name: str) -> tuple[type[Plugin], ...]:
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ExperimentError(f"cannot import plugin module: {exc}", key="plugins", given=module_name) from exc
+    found = getattr(module, "PLUGINS", None)
+    if found is None:
+        raise ExperimentError(
+            "plugin module has no PLUGINS tuple", key="plugins", given=module_name,
+            allowed="a module defining PLUGINS = (PluginClass, ...)",
+        )
+    return tuple(found)
+
+
+def entry_point_modules() -> tuple[str, ...]:
+    """Modules named by installed packages under the `corl_inspect.plugins` entry-point group."""
+    return tuple(ep.value for ep in entry_points(group=ENTRY_POINT_GROUP))
+
+
+@dataclass(frozen=True)
+class Registry:
+    """An immutable map `(kind, name) -> plugin class`."""
+
+    classes: Mapping[tuple[str, str], type[Plugin]]
+
+    @classmethod
+    def from_modules(cls, modules: Iterable[str], use_entry_points: bool = True) -> "Registry":
+        names = list(BUILTIN_MODULES) + (list(entry_point_modules()) if use_entry_points else []) + list(modules)
+        classes: dict[tuple[str, str], type[Plugin]] = {}
+        for module_name in dict.fromkeys(names):
+            for plugin in _module_plugins(module_name):
+                if not (isinstance(plugin, type) and issubclass(plugin, PLUGIN_KINDS) and plugin.name):
+                    raise ExperimentError(
+                        "PLUGINS holds something that is not a named plugin class",
+                        key="plugins", given=f"{module_name}: {plugin!r}",
+                    )
+                key = (plugin.kind, plugin.name)
+                if key in classes and classes[key] is not plugin:
+                    raise ExperimentError(
+                        f"two {plugin.kind} plugins are named {plugin.name!r}",
+                        key="plugins", given=f"{classes[key].__module__} and {plugin.__module__}",
+                    )
+                classes[key] = plugin
+        return cls(MappingProxyType(classes))
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(name for k, name in self.classes if k == kind)
+
+    def get(self, kind: str, name: str, key: str | None = None) -> type[Plugin]:
+        """The class, or an error listing the known names of that kind and the closest one."""
+        try:
+            return self.classes[(kind, name)]
+        except KeyError:
+            known = self.names(kind)
+            close = difflib.get_close_matches(str(name), known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ExperimentError(
+                f"unknown {kind} plugin{hint}", key=key, given=name, allowed=", ".join(known) or "none registered"
+            ) from None

@@ -1,0 +1,54 @@
+"""The shape of an experiment file, before plugin parameters are checked.
+
+Each environment section maps a key (the component's name, used in signals, logs and
+overrides) to `{plugin: NAME, ...parameters}`; the parameters are checked by that plugin's
+own pydantic model (see `corl_inspect.experiment`).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
+RESERVED_SOURCES = ("sim", "episode", "dones")
+
+# section of `env` -> plugin kind it holds
+SECTION_KINDS = {
+    "actuators": "actuator",
+    "sensors": "sensor",
+    "observation": "glue",
+    "dones": "done",
+    "rewards": "reward",
+}
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+Component = dict[str, Any]
+Section = dict[str, Component]
+
+
+class EnvSpec(Strict):
+    """`env:` — the pieces of the environment, in the order they run."""
+
+    simulator: Component
+    actuators: Section = Field(min_length=1)
+    sensors: Section = Field(default_factory=dict)
+    observation: Section = Field(min_length=1)
+    dones: Section = Field(default_factory=dict)
+    rewards: Section = Field(default_factory=dict)
+    info: dict[str, str] = Field(
+        default_factory=dict, description="info key -> 'source.field' signal copied raw into every step's info"
+    )
+
+
+class ExperimentSpec(Strict):
+    """The whole experiment file."""
+
+    name: str = Field(pattern=IDENTIFIER)
+    description: str = ""
+    plugins: list[str] = Field(default_factory=list, description="modules to import plugins from")
+    env: EnvSpec

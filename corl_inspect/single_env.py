@@ -1,0 +1,54 @@
+"""`ExperimentEnv`: the single gymnasium environment, the E = 1 case of the batched pipeline."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import gymnasium as gym
+
+from corl_inspect.experiment import Experiment
+from corl_inspect.vector_env import ExperimentVectorEnv
+
+
+def unbatch_info(info: dict[str, Any]) -> dict[str, Any]:
+    """Copy 0 of a vector-layout info: masks dropped, arrays of one element made scalars."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        if isinstance(value, dict):
+            out[key] = unbatch_info(value)
+        else:
+            item = value[0]
+            out[key] = item.item() if isinstance(item, np.generic) else item
+    return out
+
+
+class ExperimentEnv(gym.Env):
+    """One copy of the experiment's environment; with `gymnasium.make` as
+    `gymnasium.make("corl_inspect/Inspection-v0", experiment="experiments/inspection_binary.yaml")`."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, experiment: Experiment | str | Path, render_mode: str | None = None) -> None:
+        self._vec = ExperimentVectorEnv(experiment, num_envs=1)
+        self.experiment = self._vec.experiment
+        self.observation_space = self._vec.single_observation_space
+        self.action_space = self._vec.single_action_space
+        self.render_mode = render_mode
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        obs, info = self._vec.reset(seed=seed, options=options)
+        return obs[0], unbatch_info(info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action)[None])
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), unbatch_info(info)
+
+    def set_parameter(self, path: str, value: Any) -> None:
+        self._vec.set_parameter(path, value)
+
+    def get_parameter(self, path: str) -> Any:
+        return self._vec.get_parameter(path)

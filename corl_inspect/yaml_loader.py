@@ -1,0 +1,159 @@
+"""Reading experiment files: safe YAML, `!include`, `extends:` and `KEY=VALUE` overrides.
+
+- Files are read with `yaml.SafeLoader`: tags that build Python objects are refused.
+- `!include PATH` puts the content of another YAML file at that node.
+- A top-level `extends: PATH` (or a list of paths) starts from those files, merged in order,
+  and lays this file over them. Paths are relative to the file that names them.
+- A later file or an override replaces values; mappings are merged key by key.
+- `origins` remembers, for every key path, the file or override that gave it, so an error
+  can name where a bad value came from.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from corl_inspect.errors import ExperimentError, key_path
+
+Origins = dict[tuple, str]
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _yaml_error(exc: yaml.YAMLError, file: str) -> ExperimentError:
+    mark = getattr(exc, "problem_mark", None)
+    where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
+    problem = getattr(exc, "problem", None) or str(exc)
+    context = getattr(exc, "context", None)
+    text = f"{context}; {problem}" if context else problem
+    return ExperimentError(f"not valid YAML: {text}", file=file, key=where)
+
+
+def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
+    path = path.resolve()
+    if path in stack:
+        chain = " -> ".join(_display(p) for p in (*stack, path))
+        raise ExperimentError(f"include cycle: {chain}", file=_display(stack[-1]))
+    if not path.is_file():
+        raise ExperimentError("file not found", file=_display(stack[-1]) if stack else None, given=_display(path))
+    stack = (*stack, path)
+    file = _display(path)
+
+    class Loader(yaml.SafeLoader):
+        """A fresh SafeLoader per file, so `!include` knows which file it is in."""
+
+    def include(loader: yaml.SafeLoader, node: yaml.Node) -> Any:
+        target = loader.construct_scalar(node)
+        data, _ = _read(path.parent / str(target), stack)
+        return data
+
+    Loader.add_constructor("!include", include)
+    try:
+        data = yaml.load(path.read_text(), Loader=Loader)  # noqa: S506 - SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise _yaml_error(exc, file) from None
+    data = {} if data is None else data
+    origins = {p: file for p in _leaf_paths(data)}
+    if isinstance(data, dict) and "extends" in data:
+        bases = data.pop("extends")
+        bases = [bases] if isinstance(bases, str) else bases
+        if not isinstance(bases, list) or not all(isinstance(b, str) for b in bases):
+            raise ExperimentError("extends must be a path or a list of paths", file=file, key="extends", given=bases)
+        merged: Any = {}
+        merged_origins: Origins = {}
+        for base in bases:
+            base_data, base_origins = _read(path.parent / base, stack)
+            merged, merged_origins = merge(merged, base_data, merged_origins, base_origins)
+        origins = {p: o for p, o in origins.items() if p[:1] != ("extends",)}
+        data, origins = merge(merged, data, merged_origins, origins)
+    return data, origins
+
+
+def _leaf_paths(data: Any, prefix: tuple = ()) -> list[tuple]:
+    if isinstance(data, dict) and data:
+        return [p for k, v in data.items() for p in _leaf_paths(v, (*prefix, k))]
+    return [prefix]
+
+
+def merge(base: Any, overlay: Any, base_origins: Origins, overlay_origins: Origins) -> tuple[Any, Origins]:
+    """Overlay replaces base; two mappings merge key by key (new objects, inputs untouched)."""
+    origins = dict(base_origins)
+
+    def go(b: Any, o: Any, prefix: tuple) -> Any:
+        if isinstance(b, dict) and isinstance(o, dict):
+            out = dict(b)
+            for k, v in o.items():
+                out[k] = go(b[k], v, (*prefix, k)) if k in b else v
+                if k not in b or not (isinstance(b[k], dict) and isinstance(v, dict)):
+                    for p in [p for p in origins if p[: len(prefix) + 1] == (*prefix, k)]:
+                        del origins[p]
+            return out
+        return o
+
+    merged = go(base, overlay, ())
+    origins.update(overlay_origins)
+    return merged, origins
+
+
+def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
+    """'env.rewards.delta_v.weight=0.01' -> (('env', 'rewards', 'delta_v', 'weight'), 0.01)."""
+    if "=" not in text:
+        raise ExperimentError("an override must read KEY=VALUE", key="--set", given=text)
+    key, raw = text.split("=", 1)
+    parts = tuple(key.strip().split("."))
+    if not all(parts):
+        raise ExperimentError("an override key is a dotted path of names", key="--set", given=text)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError as exc:
+        raise ExperimentError(f"override value is not valid YAML: {exc}", key=key, given=raw) from None
+    return parts, value
+
+
+def apply_override(data: dict, origins: Origins, text: str) -> tuple[dict, Origins]:
+    """A copy of `data` with the value at the override's key path replaced."""
+    parts, value = parse_override(text)
+    overlay: Any = value
+    for part in reversed(parts):
+        overlay = {part: overlay}
+    node: Any = data
+    for i, part in enumerate(parts[:-1]):
+        node = node.get(part) if isinstance(node, dict) else None
+        if node is not None and not isinstance(node, dict):
+            raise ExperimentError(
+                "override goes through a value that is not a mapping",
+                key=key_path(parts[: i + 2]), given=text,
+            )
+    leaf_origins = {(*parts, *q): f"--set {text}" for q in _leaf_paths(value)}
+    return merge(data, overlay, origins, leaf_origins)
+
+
+def load_yaml(paths: list[str | Path], overrides: list[str] = ()) -> tuple[dict, Origins]:
+    """Read, merge in order and override; returns the data and where each key came from."""
+    data: Any = {}
+    origins: Origins = {}
+    for p in paths:
+        file_data, file_origins = _read(Path(p), ())
+        if not isinstance(file_data, dict):
+            raise ExperimentError("an experiment file must hold a mapping", file=_display(Path(p)), given=type(file_data).__name__)
+        data, origins = merge(data, file_data, origins, file_origins)
+    for text in overrides:
+        data, origins = apply_override(data, origins, text)
+    return data, origins
+
+
+def origin_of(origins: Origins, loc: tuple) -> str | None:
+    """The file (or override) that gave key path `loc`: its own entry, else its nearest
+    recorded parent, else the first recorded key below it."""
+    for n in range(len(loc), 0, -1):
+        if loc[:n] in origins:
+            return origins[loc[:n]]
+    below = [o for p, o in origins.items() if p[: len(loc)] == loc]
+    return below[0] if below else None

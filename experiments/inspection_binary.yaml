@@ -1,0 +1,57 @@
+# The paper's first setup: inspection of a spherical chief with the binary ray illumination model.
+# Every constant of the task lives here (shared/SPEC.md is the source of each value).
+name: inspection_binary
+description: Deputy under Clohessy-Wiltshire dynamics inspects 99 points of a sunlit sphere (binary ray model).
+plugins: [plugins.inspection]
+
+env:
+  simulator:
+    plugin: cw_inspection
+    mean_motion: 0.001027      # n, rad/s
+    mass: 12.0                 # deputy mass, kg
+    step_size: 10.0            # dt, s
+    chief_radius: 10.0         # r_c, m
+    num_points: 100            # requested; Deserno's construction gives 99
+    sun_distance: 1.496e11     # 1 AU, m
+    initial:
+      radius: [50.0, 100.0]    # m
+      speed: [0.0, 0.3]        # m/s
+      sun_angle: [0.0, 6.283185307179586]  # rad
+
+  actuators:
+    thrusters: {plugin: thrusters, max_thrust: 1.0}   # N per axis
+
+  sensors:   # run in this order; a sensor may read those above it
+    position: {plugin: sim_state, field: position}
+    velocity: {plugin: sim_state, field: velocity}
+    sun: {plugin: sim_state, field: sun_angle}
+    camera:
+      plugin: inspection_camera
+      illumination: {model: binary}
+    cluster: {plugin: uninspected_cluster, camera: camera, points_per_cluster: 10, max_iterations: 100}
+
+  observation:   # [x, y, z, vx, vy, vz, th_S, P_i, P_cx, P_cy, P_cz], scaled for the network
+    position: {plugin: scaled, source: position.value, scale: 0.01}          # / 100 m
+    velocity: {plugin: scaled, source: velocity.value, scale: 2.0}           # / 0.5 m/s
+    sun_angle: {plugin: scaled, source: sun.value, scale: 0.15915494309189535}  # / 2 pi
+    inspected: {plugin: scaled, source: camera.inspected_count, scale: high}  # / number of points
+    cluster: {plugin: scaled, source: cluster.direction, scale: 1.0}
+
+  dones:   # the first that fires names the outcome
+    crash: {plugin: crash, source: position.value, buffer: 5.0}       # |p| < r_c + 5 m
+    lost: {plugin: lost, source: position.value, max_distance: 800.0}  # |p| > 800 m
+    success: {plugin: all_inspected, camera: camera}
+    timeout: {plugin: max_steps, steps: 1224}                          # two Sun orbits, truncation
+
+  rewards:
+    observed_points: {plugin: observed_points, source: camera.new_points, weight: 0.1}
+    delta_v: {plugin: delta_v, source: sim.delta_v, weight: 0.001}     # curriculum start
+    crash: {plugin: done_reward, done: crash, value: -1.0}
+
+  info:   # raw (unscaled) quantities in every step's info
+    position: sim.position
+    velocity: sim.velocity
+    sun_angle: sim.sun_angle
+    points_inspected: camera.inspected_count
+    inspected_fraction: camera.inspected_fraction
+    delta_v: sim.delta_v

@@ -1,0 +1,29 @@
+"""Thrusters: six thrusters, two per axis, collapsed into one signed force per axis."""
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from pydantic import Field
+
+from corl_inspect.plugin import Actuator, Params
+
+
+class ThrustersParams(Params):
+    max_thrust: float = Field(gt=0, description="largest force per axis, N")
+
+
+class Thrusters(Actuator):
+    """Action in [-1, 1]^3 -> force `[Fx, Fy, Fz]` = clip(action, -1, 1) * max_thrust (N)."""
+
+    name = "thrusters"
+    Params = ThrustersParams
+
+    def action_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, (3,), np.float32)
+
+    def control_spaces(self) -> dict[str, spaces.Box]:
+        u = self.params.max_thrust
+        return {"force": spaces.Box(-u, u, (3,), np.float64)}
+
+    def act(self, actions: np.ndarray) -> dict[str, np.ndarray]:
+        return {"force": np.clip(actions, -1.0, 1.0) * self.params.max_thrust}

@@ -1,0 +1,119 @@
+"""The inspection camera: which chief points the deputy has imaged with usable light."""
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from gymnasium import spaces
+from pydantic import Field, model_validator
+
+from corl_inspect.plugin import BuildContext, Params, Sensor, Signals
+from plugins.inspection.geometry import in_view
+from plugins.inspection.illumination import binary_lit, blinn_phong_usable
+
+Rgb = tuple[Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)]]
+
+
+class BinaryIllumination(Params):
+    """A point is usable when the Sun reaches it (the binary ray test)."""
+
+    model: Literal["binary"]
+
+
+class Light(Params):
+    ambient: Rgb = Field(description="ambient intensity i_a, per RGB channel")
+    diffuse: Rgb = Field(description="diffuse intensity i_d")
+    specular: Rgb = Field(description="specular intensity i_s")
+
+
+class Material(Params):
+    ambient: Rgb = Field(description="ambient reflection k_a")
+    diffuse: Rgb = Field(description="diffuse reflection k_d")
+    specular: Rgb = Field(description="specular reflection k_s")
+    shininess: float = Field(gt=0, description="Blinn-Phong exponent alpha")
+
+
+class BlinnPhongIllumination(Params):
+    """A lit point is usable when its Blinn-Phong RGB intensity is neither too dark nor too bright."""
+
+    model: Literal["blinn_phong"]
+    light: Light
+    material: Material
+    too_dark: float = Field(ge=0, le=1, description="a channel below this is unusable")
+    too_bright: float = Field(ge=0, le=1, description="a channel above this is unusable")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.too_dark >= self.too_bright:
+            raise ValueError(f"too_dark ({self.too_dark}) must be below too_bright ({self.too_bright})")
+        return self
+
+
+class CameraParams(Params):
+    illumination: Annotated[Union[BinaryIllumination, BlinnPhongIllumination], Field(discriminator="model")]
+
+
+class InspectionCamera(Sensor):
+    """Marks points inspected when in the perception cone and usably lit; once inspected, always.
+
+    Outputs: inspected (E, N) bool (valid until the next step), inspected_count (E,),
+    inspected_fraction (E,), remaining (E,), and new_points (E,): points inspected since the
+    last reward, so the points seen at reset are paid with the first step's reward.
+    """
+
+    name = "inspection_camera"
+    Params = CameraParams
+
+    def __init__(self, params: CameraParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        sim = context.simulator
+        if not hasattr(sim, "points"):
+            raise ValueError(f"the simulator {sim.name!r} has no inspection points")
+        self._points, self._radius, self._sun_distance = sim.points, sim.chief_radius, sim.sun_distance
+        self._inspected = np.zeros((context.num_envs, len(self._points)), dtype=bool)
+        self._paid = np.zeros(context.num_envs)
+
+    def output_spaces(self) -> dict[str, spaces.Box]:
+        n = len(self._points)
+        count = spaces.Box(0.0, float(n), (), np.float64)
+        return {
+            "inspected": spaces.Box(0, 1, (n,), np.bool_),
+            "inspected_count": count,
+            "inspected_fraction": spaces.Box(0.0, 1.0, (), np.float64),
+            "remaining": count,
+            "new_points": count,
+        }
+
+    def usable(self, positions: np.ndarray, sun_dirs: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        """Refine `candidates` (E, N) (in view, lit, not yet inspected) by the light model."""
+        light = self.params.illumination
+        if light.model == "binary":
+            return candidates
+        rows = candidates.any(axis=1)
+        if rows.any():
+            m, s = light.material, light.light
+            candidates[rows] &= blinn_phong_usable(
+                self._points, self._radius, positions[rows], sun_dirs[rows],
+                np.multiply(m.ambient, s.ambient), np.multiply(m.diffuse, s.diffuse),
+                np.multiply(m.specular, s.specular), m.shininess, light.too_dark, light.too_bright,
+            )
+        return candidates
+
+    def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
+        sim = signals["sim"]
+        positions, sun_dirs = sim["position"], sim["sun_direction"]
+        self._inspected[started] = False
+        candidates = in_view(self._points, positions, self._radius) & ~self._inspected
+        candidates &= binary_lit(self._points, sun_dirs, self._radius, self._sun_distance)
+        self._inspected |= self.usable(positions, sun_dirs, candidates)
+        count = self._inspected.sum(axis=1).astype(np.float64)
+        new_points = count - self._paid
+        self._paid = np.where(started, 0.0, count)
+        n = len(self._points)
+        return {
+            "inspected": self._inspected,
+            "inspected_count": count,
+            "inspected_fraction": count / n,
+            "remaining": n - count,
+            "new_points": new_points,
+        }

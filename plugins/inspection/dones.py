@@ -1,0 +1,66 @@
+"""Why an inspection episode ends: crash, lost, success (the time limit is `max_steps`)."""
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from corl_inspect.plugin import BuildContext, ComponentKey, Done, Params, SignalRef, Signals, read_signal
+
+
+class CrashParams(Params):
+    source: SignalRef = Field(description="deputy position signal, m")
+    buffer: float = Field(ge=0, description="margin b over the chief's radius, m")
+
+
+class Crash(Done):
+    """`|p_a| < r_c + b`: too close to the chief."""
+
+    name = "crash"
+    Params = CrashParams
+    tunable = ("buffer",)
+
+    def __init__(self, params: CrashParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        self._chief_radius = context.simulator.chief_radius
+
+    def inputs(self) -> dict[str, str]:
+        return {"source": self.params.source}
+
+    def check(self, signals: Signals) -> np.ndarray:
+        return np.linalg.norm(read_signal(signals, self.params.source), axis=1) < self._chief_radius + self.params.buffer
+
+
+class LostParams(Params):
+    source: SignalRef = Field(description="deputy position signal, m")
+    max_distance: float = Field(gt=0, description="distance from the chief's centre that ends the episode, m")
+
+
+class Lost(Done):
+    """`|p_a| > max_distance`: the deputy has left."""
+
+    name = "lost"
+    Params = LostParams
+    tunable = ("max_distance",)
+
+    def inputs(self) -> dict[str, str]:
+        return {"source": self.params.source}
+
+    def check(self, signals: Signals) -> np.ndarray:
+        return np.linalg.norm(read_signal(signals, self.params.source), axis=1) > self.params.max_distance
+
+
+class AllInspectedParams(Params):
+    camera: ComponentKey = Field(description="key of the inspection camera sensor")
+
+
+class AllInspected(Done):
+    """Success: every point of the chief is inspected."""
+
+    name = "all_inspected"
+    Params = AllInspectedParams
+
+    def inputs(self) -> dict[str, str]:
+        return {"camera": f"{self.params.camera}.remaining"}
+
+    def check(self, signals: Signals) -> np.ndarray:
+        return signals[self.params.camera]["remaining"] == 0

@@ -1,0 +1,43 @@
+"""Batched view and ray geometry around a spherical chief.
+
+Shapes: N points (N, 3) on the chief, E deputies or Sun directions (E, 3); results (E, N).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> np.ndarray:
+    """Perception cone of a sensor pointed at the chief's centre, (E, N) bool.
+
+    A point p is in view from p_a when `dot(p_a / |p_a|, p) >= r_c^2 / |p_a|`, the paper's
+    inequality simplified; multiplied through by |p_a| it is `dot(p_a, p) >= r_c^2`.
+    """
+    return positions @ points.T >= chief_radius**2
+
+
+def ray_sphere_hits(
+    origins: np.ndarray,
+    directions: np.ndarray,
+    length: float,
+    center: np.ndarray,
+    radius: float,
+    tolerance: float = 1e-6,
+) -> np.ndarray:
+    """Does the segment `origin + d * direction`, 0 < d <= length, hit the sphere? (E, N) bool.
+
+    origins (N, 3) m, directions (E, 3) unit vectors, length m. Solves
+    `d^2 + 2 b d + c = 0` with `b = q.(o - c0)`, `c = |o - c0|^2 - r^2`. No real root or a
+    tangent (double) root is no hit; a root within `tolerance * radius` of the origin (the
+    origin itself lying on the sphere) is ignored.
+    """
+    offset = origins - center
+    b = directions @ offset.T
+    c = np.einsum("ij,ij->i", offset, offset) - radius**2
+    disc = b * b - c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    eps = tolerance * radius
+    near, far = -b - root, -b + root
+    near_hit = (near > eps) & (near <= length)
+    far_hit = (far > eps) & (far <= length)
+    return (disc > 0.0) & (near_hit | far_hit)

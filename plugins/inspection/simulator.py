@@ -1,0 +1,134 @@
+"""The Clohessy-Wiltshire inspection simulator: E deputies around a spherical chief under a turning Sun."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pydantic import Field, model_validator
+
+from corl_inspect.plugin import BuildContext, Params, Simulator
+from plugins.inspection.cw_dynamics import cw_matrices, cw_step, zero_order_hold
+from plugins.inspection.initial_conditions import sample_vectors
+from plugins.inspection.points import deserno_points
+from plugins.inspection.sun import sun_direction, wrap_angle
+
+Interval = tuple[float, float]
+
+
+class InitialConditions(Params):
+    """Ranges of the uniform draws at each reset."""
+
+    radius: Interval = Field(description="deputy distance from the chief's centre, m")
+    speed: Interval = Field(description="deputy speed, m/s")
+    sun_angle: Interval = Field(description="Sun angle in the x-y plane, rad")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for name in ("radius", "speed", "sun_angle"):
+            low, high = getattr(self, name)
+            if not (0.0 <= low <= high):
+                raise ValueError(f"{name} must be [low, high] with 0 <= low <= high, got [{low}, {high}]")
+        return self
+
+
+class CWInspectionParams(Params):
+    mean_motion: float = Field(gt=0, description="mean motion n of the chief's orbit, rad/s")
+    mass: float = Field(gt=0, description="deputy mass, kg")
+    step_size: float = Field(gt=0, description="time step dt, s (thrust held over it)")
+    chief_radius: float = Field(gt=0, description="radius of the spherical chief, m")
+    num_points: int = Field(ge=1, description="requested inspection points (Deserno gives about this many)")
+    sun_distance: float = Field(gt=0, description="distance to the Sun, m (length of shadow rays)")
+    initial: InitialConditions
+
+
+RESET_OPTIONS = ("position", "velocity", "sun_angle")
+
+
+class CWInspectionSimulator(Simulator):
+    """Deputy state `[x, y, z, vx, vy, vz]` (m, m/s) in Hill's frame, Sun angle (rad) with
+    `th_dot = -n`, and the chief's inspection points (m). Exact zero-order-hold steps.
+
+    State arrays: position (E, 3) m, velocity (E, 3) m/s, sun_angle (E,) rad in [0, 2 pi),
+    sun_direction (E, 3), delta_v (E,) m/s spent in the last step (L1 over axes), time (E,) s.
+    """
+
+    name = "cw_inspection"
+    Params = CWInspectionParams
+
+    def __init__(self, params: CWInspectionParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        e = context.num_envs
+        a, b = cw_matrices(params.mean_motion, params.mass)
+        ad, bd = zero_order_hold(a, b, params.step_size)
+        self._ad, self._bd = ad, bd
+        self.points = deserno_points(params.num_points, params.chief_radius)
+        self.chief_radius = params.chief_radius
+        self.sun_distance = params.sun_distance
+        self._x = np.zeros((e, 6))
+        self._sun = np.zeros(e)
+        self._dv = np.zeros(e)
+        self._time = np.zeros(e)
+
+    def state_spaces(self) -> dict[str, spaces.Box]:
+        inf, vec = np.inf, (3,)
+        return {
+            "position": spaces.Box(-inf, inf, vec, np.float64),
+            "velocity": spaces.Box(-inf, inf, vec, np.float64),
+            "sun_angle": spaces.Box(0.0, 2 * np.pi, (), np.float64),
+            "sun_direction": spaces.Box(-1.0, 1.0, vec, np.float64),
+            "delta_v": spaces.Box(0.0, inf, (), np.float64),
+            "time": spaces.Box(0.0, inf, (), np.float64),
+        }
+
+    def control_spaces(self) -> dict[str, spaces.Box]:
+        return {"force": spaces.Box(-np.inf, np.inf, (3,), np.float64)}
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        return {
+            "position": self._x[:, :3],
+            "velocity": self._x[:, 3:],
+            "sun_angle": self._sun,
+            "sun_direction": sun_direction(self._sun),
+            "delta_v": self._dv,
+            "time": self._time,
+        }
+
+    def step(self, controls: dict[str, np.ndarray]) -> None:
+        force = controls["force"]
+        p = self.params
+        self._x = cw_step(self._x, force, self._ad, self._bd)
+        self._sun = wrap_angle(self._sun - p.mean_motion * p.step_size)
+        self._dv = np.abs(force).sum(axis=1) / p.mass * p.step_size
+        self._time = self._time + p.step_size
+
+    def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
+        count = int(mask.sum())
+        init = self.params.initial
+        position = sample_vectors(rng, count, *init.radius)
+        velocity = sample_vectors(rng, count, *init.speed)
+        sun = rng.uniform(*init.sun_angle, size=count)
+        for key, value in (options or {}).items():
+            if key not in RESET_OPTIONS:
+                raise ValueError(f"unknown reset option {key!r}; allowed: {', '.join(RESET_OPTIONS)}")
+            shape = (3,) if key != "sun_angle" else ()
+            given = np.asarray(value, dtype=float)
+            if given.shape == (self.num_envs, *shape):
+                given = given[mask]
+            try:
+                given = np.broadcast_to(given, (count, *shape))
+            except ValueError:
+                raise ValueError(
+                    f"reset option {key!r} must have shape {shape} or {(self.num_envs, *shape)}, got {given.shape}"
+                ) from None
+            if not np.isfinite(given).all():
+                raise ValueError(f"reset option {key!r} must be finite, got {value!r}")
+            {"position": position, "velocity": velocity, "sun_angle": sun}[key][...] = given
+        x = self._x.copy()
+        x[mask, :3], x[mask, 3:] = position, velocity
+        self._x = x
+        self._sun = self._sun.copy()
+        self._sun[mask] = wrap_angle(sun)
+        self._dv = np.where(mask, 0.0, self._dv)
+        self._time = np.where(mask, 0.0, self._time)
