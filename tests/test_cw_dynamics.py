@@ -1,0 +1,56 @@
+"""The exact CW step against independent references: a tight ODE integration and the closed form."""
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from plugins.inspection.cw_dynamics import cw_free_motion, cw_matrices, cw_step, zero_order_hold
+
+N, MASS, DT = 0.001027, 12.0, 10.0
+
+
+def random_states(rng, count):
+    return np.concatenate([rng.uniform(-100, 100, (count, 3)), rng.uniform(-0.3, 0.3, (count, 3))], axis=1)
+
+
+def test_matrices_have_the_cw_terms():
+    a, b = cw_matrices(N, MASS)
+    assert a[3, 0] == 3 * N**2 and a[3, 4] == 2 * N and a[4, 3] == -2 * N and a[5, 2] == -(N**2)
+    np.testing.assert_array_equal(a[:3, 3:], np.eye(3))
+    np.testing.assert_array_equal(b[3:], np.eye(3) / MASS)
+
+
+def test_free_motion_matches_closed_form_over_an_episode():
+    rng = np.random.default_rng(0)
+    ad, bd = zero_order_hold(*cw_matrices(N, MASS), DT)
+    x0 = random_states(rng, 16)
+    x = x0.copy()
+    for _ in range(1224):
+        x = cw_step(x, np.zeros((16, 3)), ad, bd)
+    expected = np.stack([cw_free_motion(s, N, 1224 * DT) for s in x0])
+    np.testing.assert_allclose(x[:, :3], expected[:, :3], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(x[:, 3:], expected[:, 3:], rtol=0, atol=1e-10)
+
+
+def test_thrusting_matches_tight_ode_integration_over_an_episode():
+    rng = np.random.default_rng(1)
+    a, b = cw_matrices(N, MASS)
+    ad, bd = zero_order_hold(a, b, DT)
+    steps = 1224
+    x = random_states(rng, 1)
+    forces = rng.uniform(-1, 1, (steps, 3))
+    reference = x[0].copy()
+    for k in range(steps):
+        x = cw_step(x, forces[k][None], ad, bd)
+        sol = solve_ivp(lambda t, s, u=forces[k]: a @ s + b @ u, (0, DT), reference, method="DOP853",
+                        rtol=1e-12, atol=1e-12)
+        reference = sol.y[:, -1]
+    # about 160 km travelled under full random thrust; agreement to a micrometre
+    np.testing.assert_allclose(x[0, :3], reference[:3], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(x[0, 3:], reference[3:], rtol=0, atol=1e-9)
+
+
+def test_batch_step_equals_row_by_row_step():
+    rng = np.random.default_rng(2)
+    ad, bd = zero_order_hold(*cw_matrices(N, MASS), DT)
+    x, u = random_states(rng, 64), rng.uniform(-1, 1, (64, 3))
+    rows = np.stack([ad @ x[i] + bd @ u[i] for i in range(64)])
+    np.testing.assert_allclose(cw_step(x, u, ad, bd), rows, rtol=1e-14, atol=1e-12)

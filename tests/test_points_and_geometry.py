@@ -1,0 +1,102 @@
+"""Deserno points, the perception cone and the shadow-ray test against hand cases and brute force."""
+import numpy as np
+import pytest
+
+from plugins.inspection.geometry import in_view, ray_sphere_hits
+from plugins.inspection.illumination import binary_lit
+from plugins.inspection.points import deserno_points
+from plugins.inspection.sun import sun_direction, wrap_angle
+
+R = 10.0
+AU = 1.496e11
+
+
+def test_hundred_requested_gives_ninety_nine_on_the_sphere():
+    p = deserno_points(100, R)
+    assert p.shape == (99, 3)
+    np.testing.assert_allclose(np.linalg.norm(p, axis=1), R, rtol=1e-12)
+
+
+def test_layout_does_not_depend_on_radius():
+    np.testing.assert_allclose(deserno_points(100, 10.0) / 10.0, deserno_points(100, 3.0) / 3.0, atol=1e-12)
+
+
+def test_points_are_evenly_spaced():
+    p = deserno_points(100, 1.0)
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    np.fill_diagonal(d, np.inf)
+    nearest = d.min(axis=1)
+    expected = np.sqrt(4 * np.pi / 100)  # side of the equal-area patch
+    assert 0.7 * expected < nearest.min() and nearest.max() < 1.3 * expected
+    # the two hemispheres hold the same number of points
+    assert (p[:, 2] > 1e-9).sum() == (p[:, 2] < -1e-9).sum()  # rings mirror about the equator
+
+
+def test_deserno_counts_for_other_sizes():
+    for requested in (10, 50, 200, 500):
+        count = len(deserno_points(requested, 1.0))
+        assert abs(count - requested) <= 0.1 * requested + 2
+
+
+def _segment_enters_sphere(a, b, radius, samples=4000):
+    """Sample the open segment a -> b, densely (geometrically) toward the end b on the sphere."""
+    t = np.concatenate([np.linspace(0.0, 1.0, samples)[1:-1], 1.0 - np.logspace(-9, -1, samples)])[:, None]
+    xs = a + t * (b - a)
+    return bool((np.linalg.norm(xs, axis=1) < radius * (1 - 1e-9)).any())
+
+
+def test_perception_cone_matches_brute_force_line_of_sight():
+    rng = np.random.default_rng(0)
+    points = deserno_points(100, R)
+    positions = rng.normal(size=(12, 3))
+    positions *= rng.uniform(15, 200, (12, 1)) / np.linalg.norm(positions, axis=1, keepdims=True)
+    got = in_view(points, positions, R)
+    for e, pa in enumerate(positions):
+        for n, p in enumerate(points):
+            margin = abs(pa @ p - R**2) / R**2
+            if margin < 1e-3:
+                continue  # grazing: either answer is right
+            assert got[e, n] == (not _segment_enters_sphere(pa, p, R)), (e, n)
+
+
+def test_perception_cone_is_the_papers_inequality():
+    rng = np.random.default_rng(1)
+    points = deserno_points(100, R)
+    pa = rng.uniform(-100, 100, (20, 3))
+    norm = np.linalg.norm(pa, axis=1, keepdims=True)
+    paper = (pa / norm) @ points.T >= R * (1 - (norm - R) / norm)
+    np.testing.assert_array_equal(in_view(points, pa, R), paper)
+
+
+def test_ray_hand_cases():
+    centre = np.zeros(3)
+    origins = np.array([[R, 0, 0], [-R, 0, 0], [0, R, 0], [-20.0, 0, 0], [-20.0, R, 0]])
+    toward_plus_x = np.array([[1.0, 0, 0]])
+    hits = ray_sphere_hits(origins, toward_plus_x, AU, centre, R)[0]
+    # on the lit side: leaves at once; far side: crosses the sphere; tangent point on the side:
+    # tangent root is no hit; from outside through the centre: hit; grazing at y = R: tangent
+    np.testing.assert_array_equal(hits, [False, True, False, True, False])
+    # a segment too short to reach the sphere does not hit
+    assert not ray_sphere_hits(np.array([[-20.0, 0, 0]]), toward_plus_x, 5.0, centre, R)[0, 0]
+
+
+def test_binary_lit_set_is_the_sun_facing_hemisphere():
+    points = deserno_points(100, R)
+    angles = np.linspace(0, 2 * np.pi, 37)
+    sun = sun_direction(angles)
+    lit = binary_lit(points, sun, R, AU)
+    facing = sun @ points.T
+    clear = np.abs(facing) > 1e-9 * R
+    np.testing.assert_array_equal(lit[clear], facing[clear] > 0)
+
+
+def test_sun_direction_and_wrap():
+    np.testing.assert_allclose(sun_direction(np.array([0.0, np.pi / 2])), [[1, 0, 0], [0, 1, 0]], atol=1e-15)
+    np.testing.assert_allclose(wrap_angle(np.array([-0.1, 2 * np.pi, 7.0])), [2 * np.pi - 0.1, 0.0, 7.0 - 2 * np.pi])
+    assert np.all(wrap_angle(np.array([-1e-20])) < 2 * np.pi)
+
+
+@pytest.mark.parametrize("bad", [0, -5])
+def test_deserno_rejects_nonpositive_counts(bad):
+    with pytest.raises(ValueError):
+        deserno_points(bad, R)
