@@ -72,15 +72,14 @@ def _plain(value: Any) -> Any:
 def _validation_error(exc: ValidationError, prefix: tuple, origins: Origins, model: type | None = None) -> ExperimentError:
     first = exc.errors()[0]
     loc = (*prefix, *first["loc"])
-    allowed = None
+    details: dict[str, Any] = {}
+    if first["type"] != "missing":
+        details["given"] = first.get("input")
     if first["type"] == "extra_forbidden" and model is not None:
-        allowed = "keys " + ", ".join(["plugin", *model.model_fields]) if prefix[:1] == ("env",) else ", ".join(model.model_fields)
-    elif first["type"] == "missing":
-        allowed = None
+        details["allowed"] = "keys " + ", ".join((["plugin"] if prefix[:1] == ("env",) else []) + list(model.model_fields))
     more = len(exc.errors()) - 1
     problem = first["msg"] + (f" (and {more} more problem{'s' if more > 1 else ''})" if more else "")
-    return ExperimentError(problem, file=origin_of(origins, loc), key=key_path(loc),
-                           given=first.get("input") if first["type"] != "missing" else None, allowed=allowed)
+    return ExperimentError(problem, file=origin_of(origins, loc), key=key_path(loc), **details)
 
 
 def _component(section: str, key: str, raw: Any, registry: Registry, origins: Origins) -> Component:

@@ -150,10 +150,12 @@ def load_yaml(paths: list[str | Path], overrides: list[str] = ()) -> tuple[dict,
 
 
 def origin_of(origins: Origins, loc: tuple) -> str | None:
-    """The file (or override) that gave key path `loc`: its own entry, else its nearest
-    recorded parent, else the first recorded key below it."""
+    """The file (or override) that gave key path `loc`; for a key that is absent (a missing
+    key), the file that gave the nearest enclosing mapping."""
     for n in range(len(loc), 0, -1):
         if loc[:n] in origins:
             return origins[loc[:n]]
-    below = [o for p, o in origins.items() if p[: len(loc)] == loc]
-    return below[0] if below else None
+        below = [o for p, o in origins.items() if p[:n] == loc[:n]]
+        if below:
+            return below[-1]
+    return None

@@ -1,0 +1,132 @@
+"""The assembled environment: gymnasium conformance, determinism, resets, info, autoreset."""
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import corl_inspect
+from corl_inspect import ExperimentEnv, make_env
+from tests.conftest import BINARY, BLINN_PHONG
+
+
+@pytest.mark.parametrize("path", [BINARY, BLINN_PHONG])
+def test_single_env_passes_gymnasium_checks(path):
+    env = gym.make(corl_inspect.GYM_ID, experiment=str(path))
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=3)
+    assert obs.shape == (11,) and obs.dtype == np.float32 and env.observation_space.contains(obs)
+    assert env.action_space.shape == (3,)
+    assert set(info) >= {"position", "velocity", "sun_angle", "points_inspected", "delta_v", "reward_terms", "outcome"}
+
+
+def test_vector_env_spaces_and_shapes(binary):
+    env = make_env(binary, num_envs=5, seed=0)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (5, 11) and env.observation_space.contains(obs)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert reward.shape == terminated.shape == truncated.shape == (5,)
+    assert info["position"].shape == (5, 3) and info["outcome"].shape == (5,)
+    assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+
+
+def rollout(env, steps, seed, action_seed):
+    rng = np.random.default_rng(action_seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, reward, term, trunc, _ = env.step(rng.uniform(-1, 1, (env.num_envs, 3)))
+        out += [obs, reward, term, trunc]
+    return out
+
+
+@pytest.mark.parametrize("path", [BINARY, BLINN_PHONG])
+def test_same_seed_same_episode_bit_for_bit(path):
+    a = rollout(make_env(path, num_envs=8), 300, seed=11, action_seed=5)
+    b = rollout(make_env(path, num_envs=8), 300, seed=11, action_seed=5)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    c = rollout(make_env(path, num_envs=8), 1, seed=12, action_seed=5)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_reset_options_set_the_initial_condition(binary):
+    env = ExperimentEnv(binary)
+    obs, info = env.reset(seed=0, options={"position": [60.0, 0.0, 0.0], "velocity": [0.0, 0.1, 0.0], "sun_angle": 1.0})
+    np.testing.assert_array_equal(info["position"], [60.0, 0.0, 0.0])
+    np.testing.assert_array_equal(info["velocity"], [0.0, 0.1, 0.0])
+    assert info["sun_angle"] == 1.0
+    np.testing.assert_allclose(obs[:7], [0.6, 0, 0, 0, 0.2, 0, 1.0 / (2 * np.pi)], rtol=1e-6)
+    with pytest.raises(ValueError, match="unknown reset option 'pos'"):
+        env.reset(options={"pos": [1, 2, 3]})
+
+
+def test_vector_reset_options_per_copy(binary):
+    env = make_env(binary, num_envs=3)
+    positions = np.array([[50.0, 0, 0], [0, 70.0, 0], [0, 0, 90.0]])
+    _, info = env.reset(seed=0, options={"position": positions})
+    np.testing.assert_array_equal(info["position"], positions)
+
+
+def test_initial_conditions_are_in_range(binary):
+    env = make_env(binary, num_envs=2000)
+    _, info = env.reset(seed=1)
+    r = np.linalg.norm(info["position"], axis=1)
+    s = np.linalg.norm(info["velocity"], axis=1)
+    assert 50 <= r.min() and r.max() <= 100 and s.max() <= 0.3
+    assert 0 <= info["sun_angle"].min() and info["sun_angle"].max() < 2 * np.pi
+    # elevation uniform in angle (as the paper says): |z|/r is not uniform but sin of a uniform angle
+    elevation = np.arcsin(info["position"][:, 2] / r)
+    assert abs(np.mean(np.abs(elevation)) - np.pi / 4) < 0.05
+
+
+def test_single_and_vector_env_agree_step_by_step(binary):
+    copies = 4
+    rng = np.random.default_rng(7)
+    positions = rng.uniform(40, 70, (copies, 3))
+    velocities = rng.uniform(-0.1, 0.1, (copies, 3))
+    suns = rng.uniform(0, 6, copies)
+    actions = rng.uniform(-1, 1, (200, copies, 3))
+    vec = make_env(binary, num_envs=copies)
+    v_obs, _ = vec.reset(seed=0, options={"position": positions, "velocity": velocities, "sun_angle": suns})
+    singles = [ExperimentEnv(binary) for _ in range(copies)]
+    s_obs = [s.reset(seed=0, options={"position": positions[i], "velocity": velocities[i], "sun_angle": suns[i]})[0]
+             for i, s in enumerate(singles)]
+    np.testing.assert_array_equal(v_obs, np.stack(s_obs))
+    for t in range(200):
+        v_obs, v_rew, v_term, v_trunc, v_info = vec.step(actions[t])
+        for i, s in enumerate(singles):
+            obs, rew, term, trunc, info = s.step(actions[t, i])
+            np.testing.assert_array_equal(v_obs[i], obs)
+            assert v_rew[i] == rew and v_term[i] == term and v_trunc[i] == trunc
+            assert v_info["outcome"][i] == info["outcome"]
+        if v_term.any() or v_trunc.any():
+            break  # after an end, each env draws its next start from its own stream
+
+
+def test_autoreset_next_step(binary):
+    env = make_env(binary, num_envs=2)
+    env.reset(seed=0, options={"position": [[16.0, 0, 0], [60.0, 0, 0]], "velocity": [[-1.0, 0, 0], [0, 0, 0]]})
+    obs, reward, term, trunc, info = env.step(np.zeros((2, 3)))
+    assert term.tolist() == [True, False] and info["outcome"].tolist() == ["crash", ""]
+    obs, reward, term, trunc, info = env.step(np.ones((2, 3)))  # copy 0 restarts, its action ignored
+    assert reward[0] == 0.0 and not term[0] and info["episode_step"].tolist() == [0, 2]
+    assert info["delta_v"][0] == 0.0 and 50 <= np.linalg.norm(info["position"][0]) <= 100
+
+
+def test_nan_action_is_an_error(binary):
+    env = make_env(binary, num_envs=3)
+    env.reset(seed=0)
+    actions = np.zeros((3, 3))
+    actions[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or inf in copies \[1\]"):
+        env.step(actions)
+    actions[1, 2] = np.inf
+    with pytest.raises(ValueError, match="finite"):
+        env.step(actions)
+
+
+def test_out_of_range_action_is_clipped_per_axis(binary):
+    env = ExperimentEnv(binary)
+    env.reset(seed=0, options={"position": [60.0, 0, 0], "velocity": [0, 0, 0]})
+    _, _, _, _, info = env.step(np.array([5.0, -0.5, 0.0]))
+    assert info["delta_v"] == pytest.approx((1.0 + 0.5) / 12.0 * 10.0)

@@ -1,0 +1,118 @@
+"""Rewards, dones and run-time parameters by direct cases."""
+import numpy as np
+import pytest
+
+from corl_inspect import ExperimentError, ExperimentEnv, load_experiment, make_env
+from plugins.inspection.cw_dynamics import cw_free_motion
+from plugins.inspection.points import deserno_points
+from tests.conftest import BINARY
+
+R = 10.0
+
+
+def test_points_seen_at_reset_are_paid_with_the_first_step(binary):
+    env = ExperimentEnv(binary)
+    _, info0 = env.reset(seed=0, options={"position": [60.0, 0, 0], "velocity": [0, 0, 0], "sun_angle": 0.0})
+    points = deserno_points(100, R)
+    expected = ((points @ np.array([60.0, 0, 0]) >= R**2) & (points[:, 0] > 0)).sum()
+    assert info0["points_inspected"] == expected > 0
+    _, reward, _, _, info1 = env.step(np.zeros(3))
+    assert info1["reward_terms"]["observed_points"] == pytest.approx(0.1 * info1["points_inspected"])
+    _, _, _, _, info2 = env.step(np.zeros(3))
+    new = info2["points_inspected"] - info1["points_inspected"]
+    assert info2["reward_terms"]["observed_points"] == pytest.approx(0.1 * new)
+
+
+def test_reward_is_the_sum_of_named_terms(binary):
+    env = make_env(binary, num_envs=16, seed=0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        _, reward, _, _, info = env.step(rng.uniform(-1, 1, (16, 3)))
+        terms = info["reward_terms"]
+        np.testing.assert_allclose(reward, terms["observed_points"] + terms["delta_v"] + terms["crash"])
+        np.testing.assert_allclose(terms["delta_v"], -0.001 * info["delta_v"])
+
+
+def test_delta_v_is_l1_thrust_over_mass_times_dt(binary):
+    env = ExperimentEnv(binary)
+    env.reset(seed=0, options={"position": [60.0, 0, 0], "velocity": [0, 0, 0]})
+    _, _, _, _, info = env.step(np.array([0.5, -0.25, 1.0]))
+    assert info["delta_v"] == pytest.approx(1.75 / 12.0 * 10.0)
+
+
+def test_delta_v_weight_set_at_run_time_on_all_copies(binary):
+    env = make_env(binary, num_envs=4, seed=0)
+    env.reset(seed=0)
+    env.set_parameter("rewards.delta_v.weight", 0.05)
+    assert env.get_parameter("env.rewards.delta_v.weight") == 0.05
+    _, _, _, _, info = env.step(np.full((4, 3), 0.5))
+    np.testing.assert_allclose(info["reward_terms"]["delta_v"], -0.05 * 1.5 / 12.0 * 10.0)
+    with pytest.raises(ExperimentError, match="greater than or equal to 0"):
+        env.set_parameter("rewards.delta_v.weight", -1.0)
+    with pytest.raises(ExperimentError, match="cannot change this parameter"):
+        env.set_parameter("rewards.delta_v.source", "sim.time")
+    with pytest.raises(ExperimentError, match="no rewards entry"):
+        env.set_parameter("rewards.fuel.weight", 0.1)
+
+
+def test_crash_ends_with_penalty(binary):
+    env = ExperimentEnv(binary)
+    env.reset(seed=0, options={"position": [15.5, 0, 0], "velocity": [-0.1, 0, 0]})
+    _, reward, term, trunc, info = env.step(np.zeros(3))
+    assert term and not trunc and info["outcome"] == "crash"
+    assert info["reward_terms"]["crash"] == -1.0
+
+
+def test_lost_beyond_800_m(binary):
+    env = ExperimentEnv(binary)
+    env.reset(seed=0, options={"position": [799.5, 0, 0], "velocity": [0, 0, 0]})
+    _, _, term, _, info = env.step(np.array([1.0, 0, 0]))
+    assert term and info["outcome"] == "lost" and info["reward_terms"]["crash"] == 0.0
+
+
+def test_timeout_is_a_truncation():
+    experiment = load_experiment(BINARY, overrides=["env.dones.timeout.steps=5"])
+    env = ExperimentEnv(experiment)
+    env.reset(seed=0, options={"position": [80.0, 0, 0], "velocity": [0, 0, 0]})
+    for step in range(1, 6):
+        _, _, term, trunc, info = env.step(np.zeros(3))
+        assert term is False and trunc == (step == 5)
+    assert info["outcome"] == "timeout" and info["episode_step"] == 5
+
+
+def test_success_when_every_point_is_inspected():
+    """Two points, (+r, 0, 0) and (-r, 0, 0). The Sun turns half a circle per step (n dt = pi), and
+    the deputy is launched from +x so that the closed-form CW motion puts it at -x one step later:
+    it sees +x lit at reset and -x lit after the step."""
+    n = np.pi / 10.0
+    experiment = load_experiment(BINARY, overrides=["env.simulator.num_points=1", f"env.simulator.mean_motion={n!r}"])
+    start, target = np.array([60.0, 0, 0]), np.array([-60.0, 0, 0])
+    phi = np.stack([cw_free_motion(unit, n, 10.0) for unit in np.eye(6)], axis=1)
+    velocity = np.linalg.solve(phi[:3, 3:], target - phi[:3, :3] @ start)
+    env = ExperimentEnv(experiment)
+    _, info = env.reset(seed=0, options={"position": start, "velocity": velocity, "sun_angle": 0.0})
+    assert info["points_inspected"] == 1
+    _, reward, term, trunc, info = env.step(np.zeros(3))
+    np.testing.assert_allclose(info["position"], target, atol=1e-6)
+    assert term and not trunc and info["outcome"] == "success" and info["points_inspected"] == 2
+    assert info["reward_terms"]["observed_points"] == pytest.approx(0.2)
+
+
+def test_sun_turns_at_minus_n(binary):
+    env = ExperimentEnv(binary)
+    env.reset(seed=0, options={"position": [60.0, 0, 0], "sun_angle": 0.005})
+    _, _, _, _, info = env.step(np.zeros(3))
+    assert info["sun_angle"] == pytest.approx(2 * np.pi + 0.005 - 0.01027)
+
+
+def test_inspected_points_never_decrease(binary):
+    env = make_env(binary, num_envs=32, seed=4)
+    _, info = env.reset(seed=4)
+    last = info["points_inspected"]
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, (32, 3)))
+        restarted = info["episode_step"] == 0
+        assert np.all(info["points_inspected"][~restarted] >= last[~restarted])
+        last = info["points_inspected"]
