@@ -6,7 +6,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Params, Sensor, Signals
-from plugins.inspection.clustering import largest_cluster_direction
+from plugins.inspection.clustering_kernel import largest_cluster_direction_compiled
 
 
 class ClusterParams(Params):
@@ -18,7 +18,9 @@ class ClusterParams(Params):
 class UninspectedCluster(Sensor):
     """Unit vector (E, 3) from the chief's centre toward the centroid of the largest k-means
     cluster of uninspected points; zeros when all are inspected. Recomputed only for copies
-    whose uninspected set changed (a new episode or a newly inspected point)."""
+    whose uninspected set changed (a new episode or a newly inspected point), by the compiled
+    kernel (`clustering_kernel`); `clustering` holds the batched numpy reference it is tested
+    against."""
 
     name = "uninspected_cluster"
     Params = ClusterParams
@@ -41,7 +43,7 @@ class UninspectedCluster(Sensor):
         changed = started | (count != self._count)
         if changed.any():
             self._direction = self._direction.copy()
-            self._direction[changed] = largest_cluster_direction(
+            self._direction[changed] = largest_cluster_direction_compiled(
                 self._points, ~camera["inspected"][changed], self.params.points_per_cluster, self.params.max_iterations
             )
             self._count = count.copy()

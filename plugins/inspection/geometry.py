@@ -36,8 +36,7 @@ def ray_sphere_hits(
     c = np.einsum("ij,ij->i", offset, offset) - radius**2
     disc = b * b - c
     root = np.sqrt(np.maximum(disc, 0.0))
+    # the roots span [near, far] = [-b - root, -b + root]; it meets (eps, length] iff
+    # far > eps and near <= length
     eps = tolerance * radius
-    near, far = -b - root, -b + root
-    near_hit = (near > eps) & (near <= length)
-    far_hit = (far > eps) & (far <= length)
-    return (disc > 0.0) & (near_hit | far_hit)
+    return (disc > 0.0) & (root - b > eps) & (-b - root <= length)
