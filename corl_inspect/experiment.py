@@ -44,6 +44,7 @@ class Experiment:
     registry: Registry
     components: Mapping[str, tuple[Component, ...]]  # section -> components in file order
     info: Mapping[str, str]
+    metrics: Mapping[str, tuple[str, str]]  # metric name -> (info key, reduction)
 
     @property
     def simulator(self) -> Component:
@@ -128,7 +129,13 @@ def load_experiment(
     for section in SECTION_KINDS:
         entries = getattr(env, section)
         components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
-    experiment = Experiment(spec.name, data, origins, registry, components, dict(env.info))
+    metrics = {name: (m.info, m.reduce) for name, m in spec.metrics.items()}
+    for name, (key, _) in metrics.items():
+        if key not in env.info:
+            raise ExperimentError("a metric reads an info key that env.info does not define",
+                                  file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
+                                  given=key, allowed=", ".join(env.info) or "none")
+    experiment = Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics)
     if check_references:
         from corl_inspect.assembly import assemble
 

@@ -6,7 +6,7 @@ own pydantic model (see `corl_inspect.experiment`).
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -45,6 +45,13 @@ class EnvSpec(Strict):
     )
 
 
+class MetricSpec(Strict):
+    """One per-episode metric: an info key and how an episode reduces it."""
+
+    info: str = Field(description="key of a per-step info value (see env.info)")
+    reduce: Literal["last", "sum", "mean", "max", "min"]
+
+
 class ExperimentSpec(Strict):
     """The whole experiment file."""
 
@@ -52,3 +59,4 @@ class ExperimentSpec(Strict):
     description: str = ""
     plugins: list[str] = Field(default_factory=list, description="modules to import plugins from")
     env: EnvSpec
+    metrics: dict[str, MetricSpec] = Field(default_factory=dict, description="per-episode metrics, logged by name")

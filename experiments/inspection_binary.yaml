@@ -55,3 +55,10 @@ env:
     points_inspected: camera.inspected_count
     inspected_fraction: camera.inspected_fraction
     delta_v: sim.delta_v
+    time: sim.time
+
+metrics:   # per-episode metrics, logged by name in rollouts, training and evaluation
+  inspected_fraction: {info: inspected_fraction, reduce: last}
+  points_inspected: {info: points_inspected, reduce: last}
+  delta_v: {info: delta_v, reduce: sum}        # total delta-V of the episode, m/s
+  duration: {info: time, reduce: last}         # episode length, s

@@ -1,0 +1,63 @@
+"""`corl-inspect`: the command line.
+
+    corl-inspect check EXPERIMENT [--set KEY=VALUE ...]       validate, print the resolved file
+    corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import load_experiment
+
+
+def _experiment_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("experiment", nargs="+", help="experiment YAML file(s); later files override earlier ones")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one value, e.g. env.rewards.delta_v.weight=0.01 (repeatable)")
+
+
+def _check(args) -> int:
+    experiment = load_experiment(args.experiment, args.overrides)
+    print(experiment.to_yaml(), end="")
+    return 0
+
+
+def _rollout(args) -> int:
+    from corl_inspect.rollout import rollout, summary
+
+    experiment = load_experiment(args.experiment, args.overrides)
+    start = time.perf_counter()
+    episodes = rollout(experiment, args.episodes, args.num_envs, args.seed)
+    elapsed = time.perf_counter() - start
+    steps = sum(e["length"] for e in episodes)
+    print(f"experiment {experiment.name}: random policy, {args.num_envs} copies, seed {args.seed}")
+    print(summary(episodes))
+    print(f"{steps} steps in the finished episodes, {elapsed:.1f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    check = sub.add_parser("check", help="validate an experiment and print it resolved")
+    _experiment_args(check)
+    check.set_defaults(run=_check)
+    roll = sub.add_parser("rollout", help="run random-policy episodes and summarise them")
+    _experiment_args(roll)
+    roll.add_argument("--episodes", type=int, default=16, help="episodes to finish (default 16)")
+    roll.add_argument("--num-envs", type=int, default=16, help="environment copies stepped together (default 16)")
+    roll.add_argument("--seed", type=int, default=0, help="seed of the episodes and the policy (default 0)")
+    roll.set_defaults(run=_rollout)
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except ExperimentError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""Run a policy on the vector env for a number of episodes and summarise what happened."""
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any, Callable
+
+import numpy as np
+
+from corl_inspect.episodes import EpisodeTracker
+from corl_inspect.experiment import Experiment
+from corl_inspect.vector_env import make_env
+
+Policy = Callable[[np.ndarray], np.ndarray]  # observations (E, d) -> actions (E, k)
+
+
+def random_policy(action_space, seed: int) -> Policy:
+    rng = np.random.default_rng(seed)
+    return lambda obs: rng.uniform(action_space.low, action_space.high, (len(obs), *action_space.shape))
+
+
+def rollout(experiment: Experiment, episodes: int, num_envs: int, seed: int,
+            policy: Policy | None = None, max_steps: int = 10_000_000) -> list[dict[str, Any]]:
+    """Episodes (dicts of outcome, length, return and the experiment's metrics), in the order
+    they finished; the first `episodes` of them."""
+    env = make_env(experiment, num_envs=num_envs, seed=seed)
+    policy = policy or random_policy(env.single_action_space, seed)
+    tracker = EpisodeTracker(num_envs, experiment.metrics)
+    obs, info = env.reset(seed=seed)
+    tracker.start(info)
+    done: list[dict[str, Any]] = []
+    for _ in range(max_steps):
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        done += tracker.update(reward, terminated, truncated, info)
+        if len(done) >= episodes:
+            break
+    return done[:episodes]
+
+
+def summary(episodes: list[dict[str, Any]]) -> str:
+    """A few lines: outcome counts and the mean and range of every numeric column."""
+    lines = [f"{len(episodes)} episodes: " + ", ".join(f"{k} {v}" for k, v in sorted(Counter(e["outcome"] for e in episodes).items()))]
+    for key in [k for k in episodes[0] if k not in ("copy", "outcome")] if episodes else []:
+        values = np.array([e[key] for e in episodes], dtype=float)
+        lines.append(f"  {key:<20} mean {values.mean():12.4g}   min {values.min():12.4g}   max {values.max():12.4g}")
+    return "\n".join(lines)

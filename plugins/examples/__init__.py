@@ -1,0 +1,1 @@
+"""Worked examples of user plugins (see docs/plugins.md)."""
