@@ -94,7 +94,7 @@ class Pipeline:
         return actions
 
     def _act(self, actions: np.ndarray) -> Signals:
-        slices = np.split(actions, self._action_splits, axis=1)
+        slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
         return {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
 
     def _observe(self, started: np.ndarray, signals: Signals):

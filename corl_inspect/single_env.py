@@ -15,13 +15,14 @@ def unbatch_info(info: dict[str, Any]) -> dict[str, Any]:
     """Copy 0 of a vector-layout info: masks dropped, arrays of one element made scalars."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        if key.startswith("_"):
+        if key[0] == "_":
             continue
-        if isinstance(value, dict):
+        if type(value) is dict:
             out[key] = unbatch_info(value)
+        elif value.ndim == 1:
+            out[key] = value[0].item()
         else:
-            item = value[0]
-            out[key] = item.item() if isinstance(item, np.generic) else item
+            out[key] = value[0]
     return out
 
 
