@@ -17,7 +17,7 @@ from gymnasium import spaces
 from pydantic import ValidationError
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.plugin import Actuator, Done, Glue, Plugin, Reward, Sensor, Signals, Simulator
+from corl_inspect.plugin import Plugin, Signals, Simulator
 from corl_inspect.spaces import concat_boxes
 
 

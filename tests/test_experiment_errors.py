@@ -56,7 +56,7 @@ def test_out_of_range_nested_value(tmp_path):
 
 
 def test_value_from_base_file_names_the_base(tmp_path):
-    base = write(tmp_path, "base.yaml", BINARY.read_text().replace("mass: 12.0", "mass: -12.0"))
+    write(tmp_path, "base.yaml", BINARY.read_text().replace("mass: 12.0", "mass: -12.0"))
     top = write(tmp_path, "top.yaml", "extends: base.yaml\nname: top\n")
     err = error_of(top)
     assert err.file.endswith("base.yaml") and err.key == "env.simulator.mass"
@@ -157,3 +157,16 @@ def test_reserved_component_name(tmp_path):
 def test_sim_state_field_that_does_not_exist(tmp_path):
     err = error_of(child(tmp_path, "env: {sensors: {position: {field: positon}}}"))
     assert err.key == "env.sensors.position" and "positon" in str(err) and "position" in str(err)
+
+
+def test_a_later_file_replaces_values(tmp_path):
+    later = write(tmp_path, "later.yaml", "env: {rewards: {delta_v: {weight: 0.02}}}\n")
+    exp = load_experiment([BINARY, later])
+    assert [c.params.weight for c in exp.section("rewards") if c.key == "delta_v"] == [0.02]
+    err = error_of([BINARY, write(tmp_path, "worse.yaml", "env: {rewards: {delta_v: {weight: -2}}}\n")])
+    assert err.file.endswith("worse.yaml")
+
+
+def test_metric_of_an_unknown_info_key(tmp_path):
+    err = error_of(child(tmp_path, "metrics: {fuel: {info: fuel_used, reduce: sum}}"))
+    assert err.key == "metrics.fuel.info" and "delta_v" in err.allowed
