@@ -2,7 +2,8 @@
 from gymnasium.envs.registration import register, registry as _gym_registry
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.experiment import Experiment, load_experiment
+from corl_inspect.experiment import Experiment
+from corl_inspect.load import load_experiment
 from corl_inspect.single_env import ExperimentEnv
 from corl_inspect.vector_env import ExperimentVectorEnv, make_env
 

@@ -10,7 +10,7 @@ import sys
 import time
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.experiment import load_experiment
+from corl_inspect.load import load_experiment
 
 
 def _experiment_args(parser: argparse.ArgumentParser) -> None:

@@ -1,9 +1,8 @@
-"""`load_experiment`: files and overrides -> a validated, immutable `Experiment`.
+"""`read_experiment`: files and overrides -> an immutable `Experiment`, shape and parameters checked.
 
-Checks happen in three layers, each failing with one `ExperimentError` that names the file,
-the key path, what was given and what is allowed: the file's shape (`schema`), each plugin's
-own parameters (its pydantic model), and the references between plugins (a dry assembly of
-one copy). Loading builds nothing that outlives the call.
+Each check fails with one `ExperimentError` that names the file, the key path, what was given
+and what is allowed: the file's shape (`schema`) and each plugin's own parameters (its
+pydantic model). Reading builds nothing that outlives the call.
 """
 from __future__ import annotations
 
@@ -109,12 +108,10 @@ def _component(section: str, key: str, raw: Any, registry: Registry, origins: Or
     return Component(section, key, plugin, checked)
 
 
-def load_experiment(
-    paths: str | Path | Sequence[str | Path],
-    overrides: Sequence[str] = (),
-    check_references: bool = True,
-) -> Experiment:
-    """Load one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides."""
+def read_experiment(paths: str | Path | Sequence[str | Path], overrides: Sequence[str] = ()) -> Experiment:
+    """Read one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides,
+    and check the file's shape and every plugin's parameters (references between plugins are
+    checked by `corl_inspect.load.load_experiment`)."""
     path_list = [paths] if isinstance(paths, (str, Path)) else list(paths)
     data, origins = load_yaml(path_list, list(overrides))
     try:
@@ -135,9 +132,4 @@ def load_experiment(
             raise ExperimentError("a metric reads an info key that env.info does not define",
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
                                   given=key, allowed=", ".join(env.info) or "none")
-    experiment = Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics)
-    if check_references:
-        from corl_inspect.assembly import assemble
-
-        assemble(experiment, num_envs=1)
-    return experiment
+    return Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics)

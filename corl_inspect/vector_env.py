@@ -10,7 +10,8 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from corl_inspect.assembly import assemble
-from corl_inspect.experiment import Experiment, load_experiment
+from corl_inspect.experiment import Experiment
+from corl_inspect.load import load_experiment
 
 
 def as_experiment(experiment: Experiment | str | Path) -> Experiment:
