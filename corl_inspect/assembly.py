@@ -74,4 +74,4 @@ def assemble(experiment: Experiment, num_envs: int) -> Pipeline:
                                allowed=", ".join(sorted(provided)) or "none")
     info = {name: _check_signal(ref, ["env", "info", name], context, experiment) for name, ref in experiment.info.items()}
     return Pipeline(num_envs, simulator, built["actuators"], built["sensors"], built["observation"],
-                    built["dones"], built["rewards"], info, context.signal_spaces)
+                    built["dones"], built["rewards"], info, dict(experiment.metrics), context.signal_spaces)

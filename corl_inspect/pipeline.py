@@ -16,6 +16,7 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import ValidationError
 
+from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError
 from corl_inspect.plugin import Plugin, Signals, Simulator
 from corl_inspect.spaces import concat_boxes
@@ -40,6 +41,7 @@ class Pipeline:
         dones: list[Named],
         rewards: list[Named],
         info: dict[str, tuple[str, str]],
+        metrics: dict[str, tuple[str, str]],
         signal_spaces: dict[str, dict[str, spaces.Box]],
     ) -> None:
         self.num_envs = num_envs
@@ -55,6 +57,7 @@ class Pipeline:
         self._all = np.ones(num_envs, dtype=bool)
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
+        self.episodes = EpisodeAccumulator(num_envs, metrics)
 
     # --- the two entry points ---------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None):
@@ -106,7 +109,7 @@ class Pipeline:
         flags = {d.key: d.plugin.check(signals) & running for d in self.dones}
         signals["dones"] = flags
         terms = {r.key: np.where(running, r.plugin.compute(signals, flags), 0.0) for r in self.rewards}
-        reward = sum(terms.values()) if terms else np.zeros(self.num_envs)
+        reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
         code = np.zeros(self.num_envs, dtype=np.int64)
         for i in range(len(self.dones) - 1, -1, -1):  # the first done listed names the outcome
             code[flags[self.dones[i].key]] = i + 1
@@ -116,10 +119,15 @@ class Pipeline:
         self.needs_reset = ended
         obs = np.concatenate([g.plugin.observe(signals) for g in self.glues], axis=1).astype(np.float32)
         info = self._info(signals, terms, self._outcome_names[code])
-        return obs, np.asarray(reward, dtype=np.float64), terminated, truncated, info
+        episode = self.episodes.add(started, reward, info)
+        info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
+        info["_episode"] = ended
+        return obs, reward, terminated, truncated, info
 
     def _info(self, signals: Signals, terms: dict[str, np.ndarray], outcome: np.ndarray) -> dict[str, Any]:
-        """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask."""
+        """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
+        step an episode ends, `episode` (masked to the copies that ended) holds its return,
+        length and the experiment's metrics."""
         mask = self._all
         info: dict[str, Any] = {}
         for name, (source, field) in self.info_sources.items():

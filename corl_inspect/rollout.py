@@ -1,4 +1,4 @@
-"""Run a policy on the vector env for a number of episodes and summarise what happened."""
+"""Run a policy on the vector env and collect finished episodes."""
 from __future__ import annotations
 
 from collections import Counter
@@ -6,7 +6,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from corl_inspect.episodes import EpisodeTracker
+from corl_inspect.episodes import finished_episodes
 from corl_inspect.experiment import Experiment
 from corl_inspect.vector_env import make_env
 
@@ -20,20 +20,34 @@ def random_policy(action_space, seed: int) -> Policy:
 
 def rollout(experiment: Experiment, episodes: int, num_envs: int, seed: int,
             policy: Policy | None = None, max_steps: int = 10_000_000) -> list[dict[str, Any]]:
-    """Episodes (dicts of outcome, length, return and the experiment's metrics), in the order
-    they finished; the first `episodes` of them."""
+    """The first `episodes` episodes to finish (outcome, return, length, metrics), copies
+    restarting as they end."""
     env = make_env(experiment, num_envs=num_envs, seed=seed)
     policy = policy or random_policy(env.single_action_space, seed)
-    tracker = EpisodeTracker(num_envs, experiment.metrics)
-    obs, info = env.reset(seed=seed)
-    tracker.start(info)
+    obs, _ = env.reset(seed=seed)
     done: list[dict[str, Any]] = []
     for _ in range(max_steps):
-        obs, reward, terminated, truncated, info = env.step(policy(obs))
-        done += tracker.update(reward, terminated, truncated, info)
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        done += finished_episodes(info, terminated | truncated)
         if len(done) >= episodes:
             break
     return done[:episodes]
+
+
+def first_episodes(experiment: Experiment, episodes: int, seed: int, policy: Policy,
+                   options: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Exactly one episode in each of `episodes` copies, from the initial conditions that
+    `seed` (and `options`) give: the same set of starts every call. Ordered by copy."""
+    env = make_env(experiment, num_envs=episodes, seed=seed)
+    obs, _ = env.reset(seed=seed, options=options)
+    pending = np.ones(episodes, dtype=bool)
+    rows: list[dict[str, Any]] = []
+    while pending.any():
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        ended = (terminated | truncated) & pending
+        rows += finished_episodes(info, ended)
+        pending &= ~ended
+    return sorted(rows, key=lambda r: r["copy"])
 
 
 def summary(episodes: list[dict[str, Any]]) -> str:

@@ -12,11 +12,12 @@ from corl_inspect.vector_env import ExperimentVectorEnv
 
 
 def unbatch_info(info: dict[str, Any]) -> dict[str, Any]:
-    """Copy 0 of a vector-layout info: masks dropped, arrays of one element made scalars."""
+    """Copy 0 of a vector-layout info: masks dropped (with what they mask out), arrays of one
+    element made scalars."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        if key[0] == "_":
-            continue
+        if key[0] == "_" or ("_" + key in info and not info["_" + key][0]):
+            continue  # masks, and values absent for this copy
         if type(value) is dict:
             out[key] = unbatch_info(value)
         elif value.ndim == 1:

@@ -116,3 +116,29 @@ def test_inspected_points_never_decrease(binary):
         restarted = info["episode_step"] == 0
         assert np.all(info["points_inspected"][~restarted] >= last[~restarted])
         last = info["points_inspected"]
+
+
+def test_episode_metrics_at_the_end_match_a_step_by_step_tally():
+    experiment = load_experiment(BINARY, overrides=["env.dones.timeout.steps=40"])
+    env = ExperimentEnv(experiment)
+    env.reset(seed=3, options={"position": [70.0, 0, 0], "velocity": [0, 0, 0]})
+    rng = np.random.default_rng(0)
+    total_reward = total_dv = 0.0
+    for step in range(1, 41):
+        _, reward, term, trunc, info = env.step(rng.uniform(-0.2, 0.2, 3))
+        total_reward += reward
+        total_dv += info["delta_v"]
+        assert ("episode" in info) == (term or trunc)
+    episode = info["episode"]
+    assert episode["length"] == 40 and episode["duration"] == 400.0
+    assert episode["return"] == pytest.approx(total_reward) and episode["delta_v"] == pytest.approx(total_dv)
+    assert episode["inspected_fraction"] == info["inspected_fraction"]
+
+
+def test_first_episodes_are_the_same_starts_every_call(binary):
+    from corl_inspect.rollout import first_episodes
+
+    zero = lambda obs: np.zeros((len(obs), 3))  # noqa: E731
+    a = first_episodes(binary, 4, seed=9, policy=zero)
+    b = first_episodes(binary, 4, seed=9, policy=zero)
+    assert a == b and [r["copy"] for r in a] == [0, 1, 2, 3]
