@@ -18,7 +18,8 @@ from corl_inspect.errors import ExperimentError, key_path
 from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec
-from corl_inspect.yaml_loader import Origins, load_yaml, origin_of
+from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
+from corl_inspect.yaml_loader import Origins, apply_override, leaf_paths, load_yaml, origin_of
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,8 @@ class Experiment:
     components: Mapping[str, tuple[Component, ...]]  # section -> components in file order
     info: Mapping[str, str]
     metrics: Mapping[str, tuple[str, str]]  # metric name -> (info key, reduction)
+    algorithm: AlgorithmSpec | None = None
+    training: TrainingSpec | None = None
 
     @property
     def simulator(self) -> Component:
@@ -59,6 +62,14 @@ class Experiment:
     def to_yaml(self) -> str:
         """The resolved experiment as one self-contained YAML document."""
         return yaml.safe_dump(_plain(self.data), sort_keys=False)
+
+
+def resolved_data(data: Mapping[str, Any], overrides: Sequence[str]) -> tuple[dict, Origins]:
+    plain = _plain(data)
+    origins = {p: f"<resolved experiment {plain.get('name', '')}>" for p in leaf_paths(plain)}
+    for text in overrides:
+        plain, origins = apply_override(plain, origins, text)
+    return plain, origins
 
 
 def _plain(value: Any) -> Any:
@@ -108,12 +119,19 @@ def _component(section: str, key: str, raw: Any, registry: Registry, origins: Or
     return Component(section, key, plugin, checked)
 
 
-def read_experiment(paths: str | Path | Sequence[str | Path], overrides: Sequence[str] = ()) -> Experiment:
+Source = str | Path | Sequence[str | Path] | Mapping[str, Any]
+
+
+def read_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
     """Read one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides,
     and check the file's shape and every plugin's parameters (references between plugins are
-    checked by `corl_inspect.load.load_experiment`)."""
-    path_list = [paths] if isinstance(paths, (str, Path)) else list(paths)
-    data, origins = load_yaml(path_list, list(overrides))
+    checked by `corl_inspect.load.load_experiment`). `paths` may also be the resolved content
+    of an experiment (`Experiment.data`), e.g. on a remote worker without the files."""
+    if isinstance(paths, Mapping):
+        data, origins = resolved_data(paths, overrides)
+    else:
+        path_list = [paths] if isinstance(paths, (str, Path)) else list(paths)
+        data, origins = load_yaml(path_list, list(overrides))
     try:
         spec = ExperimentSpec.model_validate(data)
     except ValidationError as exc:
@@ -132,4 +150,5 @@ def read_experiment(paths: str | Path | Sequence[str | Path], overrides: Sequenc
             raise ExperimentError("a metric reads an info key that env.info does not define",
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
                                   given=key, allowed=", ".join(env.info) or "none")
-    return Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics)
+    return Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics,
+                      spec.algorithm, spec.training)

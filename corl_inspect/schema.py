@@ -8,7 +8,10 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from corl_inspect.strict_model import Strict
+from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
@@ -21,10 +24,6 @@ SECTION_KINDS = {
     "dones": "done",
     "rewards": "reward",
 }
-
-
-class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
 
 
 Component = dict[str, Any]
@@ -60,3 +59,5 @@ class ExperimentSpec(Strict):
     plugins: list[str] = Field(default_factory=list, description="modules to import plugins from")
     env: EnvSpec
     metrics: dict[str, MetricSpec] = Field(default_factory=dict, description="per-episode metrics, logged by name")
+    algorithm: AlgorithmSpec | None = None
+    training: TrainingSpec | None = None

@@ -60,7 +60,7 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
     except yaml.YAMLError as exc:
         raise _yaml_error(exc, file) from None
     data = {} if data is None else data
-    origins = {p: file for p in _leaf_paths(data)}
+    origins = {p: file for p in leaf_paths(data)}
     if isinstance(data, dict) and "extends" in data:
         bases = data.pop("extends")
         bases = [bases] if isinstance(bases, str) else bases
@@ -76,9 +76,9 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
     return data, origins
 
 
-def _leaf_paths(data: Any, prefix: tuple = ()) -> list[tuple]:
+def leaf_paths(data: Any, prefix: tuple = ()) -> list[tuple]:
     if isinstance(data, dict) and data:
-        return [p for k, v in data.items() for p in _leaf_paths(v, (*prefix, k))]
+        return [p for k, v in data.items() for p in leaf_paths(v, (*prefix, k))]
     return [prefix]
 
 
@@ -131,7 +131,7 @@ def apply_override(data: dict, origins: Origins, text: str) -> tuple[dict, Origi
                 "override goes through a value that is not a mapping",
                 key=key_path(parts[: i + 2]), given=text,
             )
-    leaf_origins = {(*parts, *q): f"--set {text}" for q in _leaf_paths(value)}
+    leaf_origins = {(*parts, *q): f"--set {text}" for q in leaf_paths(value)}
     return merge(data, overlay, origins, leaf_origins)
 
 

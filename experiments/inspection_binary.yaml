@@ -62,3 +62,44 @@ metrics:   # per-episode metrics, logged by name in rollouts, training and evalu
   points_inspected: {info: points_inspected, reduce: last}
   delta_v: {info: delta_v, reduce: sum}        # total delta-V of the episode, m/s
   duration: {info: time, reduce: last}         # episode length, s
+
+algorithm:   # RLlib PPO as the paper's reference configuration trained it (SPEC "Learning setup")
+  lr: 5.0e-5
+  gamma: 0.99
+  lambda: 0.928544
+  clip_param: 0.3
+  vf_clip_param: 10.0
+  kl_coeff: 0.2
+  kl_target: 0.01
+  entropy_coeff: 0.0
+  train_batch_size: 1500
+  minibatch_size: 1500
+  num_epochs: 30
+  hidden: [256, 256]          # actor and critic each
+  activation: tanh
+  separate_critic: true
+  # The paper sampled with one remote runner; sampling in the trial's own process gives the
+  # same data with one CPU per trial (two seeds at once on a 2-core machine).
+  num_env_runners: 0
+  num_envs_per_env_runner: 1
+
+training:
+  timesteps: 10000000         # env steps per seed
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  checkpoint_every: 50        # iterations
+  keep_checkpoints: 3
+  evaluation:
+    every: 10                 # iterations
+    episodes: 10
+    seed: 1000                # the same ten starts at every evaluation
+    overrides: [env.rewards.delta_v.weight=0.1]
+  curricula:
+    delta_v_weight:           # SPEC "Delta-V weight curriculum"
+      parameter: rewards.delta_v.weight
+      metric: inspected_fraction
+      raise_above: 0.9
+      lower_below: 0.8
+      step: 0.00005
+      minimum: 0.001
+      maximum: 0.1
+      block_steps: 1500

@@ -1,0 +1,81 @@
+"""The `algorithm:` and `training:` sections of an experiment file (RLlib PPO, new API stack)."""
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from corl_inspect.strict_model import Strict
+
+
+class AlgorithmSpec(Strict):
+    """PPO settings. `rllib` passes anything else through to the PPOConfig method of that
+    name, e.g. `rllib: {training: {grad_clip: 0.5}}`, where RLlib itself checks it."""
+
+    lr: float = Field(gt=0, description="learning rate")
+    gamma: float = Field(gt=0, le=1, description="discount")
+    lambda_: float = Field(alias="lambda", ge=0, le=1, description="GAE lambda")
+    clip_param: float = Field(gt=0, description="PPO clip")
+    vf_clip_param: float = Field(gt=0, description="value-function clip")
+    kl_coeff: float = Field(ge=0, description="initial KL coefficient")
+    kl_target: float = Field(gt=0, description="KL target")
+    entropy_coeff: float = Field(ge=0, description="entropy bonus")
+    train_batch_size: int = Field(gt=0, description="env steps per training iteration")
+    minibatch_size: int = Field(gt=0, description="SGD minibatch, env steps")
+    num_epochs: int = Field(gt=0, description="SGD passes over each batch")
+    hidden: list[int] = Field(min_length=1, description="hidden layer sizes of actor and of critic")
+    activation: Literal["tanh", "relu", "linear", "swish"]
+    separate_critic: bool = Field(description="critic has its own network (not shared with the actor)")
+    num_env_runners: int = Field(ge=0, description="remote sampling workers (0: sample in the trial's process)")
+    num_envs_per_env_runner: int = Field(gt=0, description="vector-env copies per runner")
+    rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")
+
+    @model_validator(mode="after")
+    def _batches(self):
+        if self.minibatch_size > self.train_batch_size:
+            raise ValueError(f"minibatch_size ({self.minibatch_size}) exceeds train_batch_size ({self.train_batch_size})")
+        return self
+
+
+class CurriculumSpec(Strict):
+    """Move one tunable env parameter by the mean of an episode metric, block by block.
+
+    After each block of `block_steps` sampled env steps: mean of `metric` over the episodes
+    that finished in it > `raise_above` -> value += step; < `lower_below` -> value -= step;
+    clipped to [minimum, maximum]. Starts from the value in the env section.
+    """
+
+    parameter: str = Field(description="tunable env parameter, SECTION.NAME.PARAM, e.g. rewards.delta_v.weight")
+    metric: str = Field(description="a key of the experiment's metrics")
+    raise_above: float
+    lower_below: float
+    step: float = Field(gt=0)
+    minimum: float
+    maximum: float
+    block_steps: int = Field(gt=0, description="env steps per block")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.minimum > self.maximum:
+            raise ValueError(f"minimum ({self.minimum}) exceeds maximum ({self.maximum})")
+        if self.lower_below > self.raise_above:
+            raise ValueError(f"lower_below ({self.lower_below}) exceeds raise_above ({self.raise_above})")
+        return self
+
+
+class EvaluationSpec(Strict):
+    """Deterministic policy on fixed, seeded initial conditions, every `every` iterations."""
+
+    every: int = Field(ge=0, description="iterations between evaluations (0: never)")
+    episodes: int = Field(gt=0)
+    seed: int = Field(ge=0, description="seed of the evaluation starts (the same every time)")
+    overrides: list[str] = Field(default_factory=list, description="KEY=VALUE changes for the evaluation env")
+
+
+class TrainingSpec(Strict):
+    timesteps: int = Field(gt=0, description="env steps per seed")
+    seeds: list[int] = Field(min_length=1)
+    checkpoint_every: int = Field(gt=0, description="iterations between checkpoints (a final one is always kept)")
+    keep_checkpoints: int = Field(gt=0, description="periodic checkpoints kept per seed")
+    evaluation: EvaluationSpec
+    curricula: dict[str, CurriculumSpec] = Field(default_factory=dict, description="name -> curriculum")
