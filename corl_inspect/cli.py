@@ -2,6 +2,7 @@
 
     corl-inspect check EXPERIMENT [--set KEY=VALUE ...]       validate, print the resolved file
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
+    corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
 """
 from __future__ import annotations
 
@@ -39,6 +40,21 @@ def _rollout(args) -> int:
     return 0
 
 
+def _train(args) -> int:
+    from pathlib import Path
+
+    overrides = list(args.overrides)
+    if args.seeds:
+        overrides.append(f"training.seeds=[{', '.join(str(s) for s in args.seeds)}]")
+    if args.timesteps:
+        overrides.append(f"training.timesteps={args.timesteps}")
+    experiment = load_experiment(args.experiment, overrides)
+    from corl_inspect.training.sweep import train
+
+    results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose)
+    return 0 if all(r.status != "ERROR" for r in results) else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -51,6 +67,16 @@ def main(argv: list[str] | None = None) -> int:
     roll.add_argument("--num-envs", type=int, default=16, help="environment copies stepped together (default 16)")
     roll.add_argument("--seed", type=int, default=0, help="seed of the episodes and the policy (default 0)")
     roll.set_defaults(run=_rollout)
+    tr = sub.add_parser("train", help="train PPO, one Tune trial per seed (embedded Ray, or a cluster with --address)")
+    _experiment_args(tr)
+    tr.add_argument("--seeds", type=int, nargs="+", help="seeds to train (default: the experiment's training.seeds)")
+    tr.add_argument("--timesteps", type=int, help="env steps per seed (default: training.timesteps)")
+    tr.add_argument("--output", default="runs", help="folder for run folders (default runs/)")
+    tr.add_argument("--address", help="an existing Ray cluster: 'auto' or ray://host:port (default: RAY_ADDRESS, "
+                                      "else Ray embedded on this machine)")
+    tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
+    tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
+    tr.set_defaults(run=_train)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

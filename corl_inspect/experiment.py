@@ -59,9 +59,17 @@ class Experiment:
         """An error about key path `loc`, naming the file (or override) that set it."""
         return ExperimentError(problem, file=origin_of(self.origins, tuple(loc)), key=key_path(loc), **details)
 
+    def to_plain(self) -> dict[str, Any]:
+        """The resolved experiment as plain dicts and lists (what `read_experiment` accepts)."""
+        return _plain(self.data)
+
     def to_yaml(self) -> str:
         """The resolved experiment as one self-contained YAML document."""
-        return yaml.safe_dump(_plain(self.data), sort_keys=False)
+        return self.to_yaml_data(self.to_plain())
+
+    @staticmethod
+    def to_yaml_data(data: Mapping[str, Any]) -> str:
+        return yaml.safe_dump(_plain(data), sort_keys=False)
 
 
 def resolved_data(data: Mapping[str, Any], overrides: Sequence[str]) -> tuple[dict, Origins]:

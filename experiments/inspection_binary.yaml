@@ -12,7 +12,7 @@ env:
     step_size: 10.0            # dt, s
     chief_radius: 10.0         # r_c, m
     num_points: 100            # requested; Deserno's construction gives 99
-    sun_distance: 1.496e11     # 1 AU, m
+    sun_distance: 1.496e+11    # 1 AU, m
     initial:
       radius: [50.0, 100.0]    # m
       speed: [0.0, 0.3]        # m/s

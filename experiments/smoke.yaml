@@ -7,6 +7,8 @@ env:
   simulator: {num_points: 20}
   dones:
     timeout: {steps: 60}
+  rewards:
+    delta_v: {weight: 0.01}   # start above the floor, so the curriculum visibly moves it
 
 algorithm:
   train_batch_size: 240
@@ -22,4 +24,4 @@ training:
   keep_checkpoints: 2
   evaluation: {every: 1, episodes: 2, seed: 7}
   curricula:
-    delta_v_weight: {block_steps: 120}
+    delta_v_weight: {block_steps: 120, step: 0.001}

@@ -1,0 +1,58 @@
+"""An experiment's `algorithm:` section as an RLlib `PPOConfig` (new API stack)."""
+from __future__ import annotations
+
+import gymnasium as gym
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import Experiment
+from corl_inspect.load import evaluation_experiment
+from corl_inspect.training import rllib_env
+from corl_inspect.training.callbacks import EpisodeMetrics
+
+
+def env_config(experiment: Experiment, parameters: dict[str, float] | None = None) -> dict:
+    """What every env runner needs to build the env, in plain data."""
+    return {
+        "experiment": experiment.to_plain(),
+        "parameters": dict(parameters or {}),
+        "outcomes": [c.key for c in experiment.section("dones")],
+        "curricula": {name: c.metric for name, c in experiment.training.curricula.items()} if experiment.training else {},
+    }
+
+
+def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
+    """The PPO configuration of the experiment, checked by RLlib (bad pass-through keys included)."""
+    if experiment.algorithm is None:
+        raise ExperimentError("the experiment has no algorithm: section", key="algorithm")
+    if experiment.training is not None:
+        evaluation_experiment(experiment)  # its overrides are valid
+    a = experiment.algorithm
+    config = (
+        PPOConfig()
+        .environment(rllib_env.register(), env_config=env_config(experiment))
+        .env_runners(
+            num_env_runners=a.num_env_runners,
+            num_envs_per_env_runner=a.num_envs_per_env_runner,
+            gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT,
+        )
+        .training(
+            lr=a.lr, gamma=a.gamma, lambda_=a.lambda_, clip_param=a.clip_param, vf_clip_param=a.vf_clip_param,
+            kl_coeff=a.kl_coeff, kl_target=a.kl_target, entropy_coeff=a.entropy_coeff,
+            train_batch_size_per_learner=a.train_batch_size, minibatch_size=a.minibatch_size, num_epochs=a.num_epochs,
+        )
+        .rl_module(model_config=DefaultModelConfig(
+            fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic))
+        .callbacks(EpisodeMetrics)
+        .debugging(seed=seed, log_level="ERROR")
+        .reporting(metrics_num_episodes_for_smoothing=1)
+    )
+    for method, kwargs in a.rllib.items():
+        if not hasattr(config, method) or method.startswith("_"):
+            raise ExperimentError("not a PPOConfig method", key=f"algorithm.rllib.{method}", given=method)
+        try:
+            getattr(config, method)(**kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ExperimentError(f"RLlib refused it: {exc}", key=f"algorithm.rllib.{method}", given=kwargs) from None
+    return config

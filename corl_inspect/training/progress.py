@@ -1,0 +1,105 @@
+"""What a training run writes and prints as it goes: a Tune callback on the driver.
+
+Per seed folder `DIR/<experiment>/seed_<s>/`: `experiment.yaml` (resolved, with the seed),
+`run_info.json` (git revision, versions, command) and `progress.csv`, one row per iteration.
+On the console: one line per iteration and seed.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+from ray import tune
+
+from corl_inspect.experiment import Experiment
+from corl_inspect.run_info import write_run_info
+from corl_inspect.yaml_loader import apply_override
+
+PROGRESS_FILE = "progress.csv"
+
+
+def columns(experiment: Experiment) -> list[str]:
+    episode = ["return", "length", *experiment.metrics]
+    outcomes = [c.key for c in experiment.section("dones")]
+    curricula = list(experiment.training.curricula) if experiment.training else []
+    return (["iteration", "env_steps", "wall_s", "env_steps_per_s"] + [f"curriculum/{c}" for c in curricula]
+            + [f"train/{k}" for k in episode] + [f"train/rate_{o}" for o in outcomes]
+            + [f"eval/{k}" for k in episode] + [f"eval/rate_{o}" for o in outcomes])
+
+
+def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
+    runners = result.get("env_runners", {})
+    sources = {
+        "curriculum/": result.get("curricula", {}),
+        "train/rate_": runners.get("outcome", {}),
+        "train/": runners.get("episode", {}),
+        "eval/": result.get("inspection_eval", {}),
+    }
+    out: dict[str, Any] = {"iteration": result["training_iteration"], "env_steps": result.get("env_steps_total"),
+                           "wall_s": round(result.get("time_total_s", float("nan")), 3),
+                           "env_steps_per_s": round(result.get("env_steps_per_s", float("nan")), 1)}
+    for name in names[4:]:
+        prefix = next(p for p in sources if name.startswith(p))
+        value = sources[prefix].get(name[len(prefix):])
+        out[name] = "" if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
+    return out
+
+
+def seed_of(trial) -> int:
+    return int(trial.config["seed"])
+
+
+def trial_folder(trial) -> Path:
+    """The seed's folder in the run's storage (a local folder: the `--output` given)."""
+    return Path(trial.path)
+
+
+class RunRecorder(tune.Callback):
+    def __init__(self, experiment: Experiment, printer: Callable[[str], None] = print) -> None:
+        self.experiment = experiment
+        self.names = columns(experiment)
+        self.print = printer
+        self._fresh: set[str] = set()  # trials whose progress file was checked this session
+
+    def on_trial_start(self, iteration, trials, trial, **info) -> None:
+        folder = trial_folder(trial)
+        folder.mkdir(parents=True, exist_ok=True)
+        data, _ = apply_override(self.experiment.to_plain(), {}, f"training.seeds=[{seed_of(trial)}]")
+        (folder / "experiment.yaml").write_text(type(self.experiment).to_yaml_data(data))
+        write_run_info(folder, {"experiment": self.experiment.name, "seed": seed_of(trial)})
+
+    def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
+        path = trial_folder(trial) / PROGRESS_FILE
+        line = row(result, self.names)
+        if trial.trial_id not in self._fresh:  # resumed: drop rows past the checkpoint we restart from
+            self._fresh.add(trial.trial_id)
+            keep = []
+            if path.is_file():
+                with path.open() as f:
+                    keep = [r for r in csv.DictReader(f) if int(r["iteration"]) < line["iteration"]]
+            with path.open("w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=self.names)
+                writer.writeheader()
+                writer.writerows(keep)
+        with path.open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.names).writerow(line)
+        self.print(self._line(trial, line))
+
+    def _line(self, trial, line: dict[str, Any]) -> str:
+        parts = [f"{self.experiment.name} seed {seed_of(trial)}", f"it {line['iteration']:4d}",
+                 f"{int(line['env_steps'] or 0):>10,} steps", f"{line['env_steps_per_s'] or 0:>7,.0f} steps/s"]
+        for key in self.names[4:]:
+            if key.startswith(("curriculum/", "train/")) and not key.startswith("train/rate_") and line[key] != "":
+                parts.append(f"{key.split('/', 1)[1]} {line[key]:.4g}")
+        if any(line[k] != "" for k in self.names if k.startswith("eval/")):
+            parts.append("eval " + " ".join(f"{k[5:]} {line[k]:.4g}" for k in self.names
+                                            if k.startswith("eval/") and not k.startswith("eval/rate_") and line[k] != ""))
+        return " | ".join(parts)
+
+    def on_trial_complete(self, iteration, trials, trial, **info) -> None:
+        self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial_folder(trial)}")
+
+    def on_trial_error(self, iteration, trials, trial, **info) -> None:
+        self.print(f"{self.experiment.name} seed {seed_of(trial)}: FAILED, see {trial_folder(trial)}")

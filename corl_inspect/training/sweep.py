@@ -1,0 +1,143 @@
+"""`train`: one Tune trial per seed of an experiment, on embedded Ray or an existing cluster.
+
+Everything that can be checked is checked before Ray starts (the experiment, the PPO settings
+through RLlib, the output folder, the CPUs a trial needs). A failing trial is reported with its
+cause and does not stop the other seeds. `resume=True` continues every unfinished seed from its
+last checkpoint (model, optimiser and curricula).
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import Experiment
+from corl_inspect.training.progress import PROGRESS_FILE, RunRecorder, seed_of
+
+QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
+             "RAY_AIR_NEW_OUTPUT": "0", "RAY_DEDUP_LOGS": "0", "PYTHONWARNINGS": "ignore::DeprecationWarning"}
+
+
+@dataclass
+class SeedResult:
+    seed: int
+    status: str  # TERMINATED (finished) or ERROR
+    folder: Path
+    iterations: int
+    env_steps: int
+    error: str | None
+
+
+def trial_cpus(experiment: Experiment) -> int:
+    """CPUs one trial asks Ray for: the trial's own process plus one per remote env runner."""
+    return 1 + experiment.algorithm.num_env_runners
+
+
+def run_folder(experiment: Experiment, output: Path) -> Path:
+    return Path(output).resolve() / experiment.name
+
+
+def _init_ray(address: str | None, quiet: bool) -> None:
+    import logging
+
+    import ray
+
+    for key, value in QUIET_ENV.items():
+        os.environ.setdefault(key, value)
+    if ray.is_initialized():
+        return
+    kwargs = dict(include_dashboard=False, log_to_driver=not quiet, logging_level=logging.ERROR)
+    if address:
+        ray.init(address=address, **kwargs)
+    else:
+        ray.init(**kwargs)
+    logging.getLogger("ray.rllib").setLevel(logging.ERROR)
+    logging.getLogger("ray.tune").setLevel(logging.ERROR)
+
+
+def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
+          printer: Callable[[str], None] = print, quiet: bool = True) -> list[SeedResult]:
+    from ray import tune
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    if experiment.training is None or experiment.algorithm is None:
+        raise ExperimentError("training needs the algorithm: and training: sections", key="training")
+    training = experiment.training
+    config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
+    folder = run_folder(experiment, output)
+    if resume and not folder.is_dir():
+        raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
+                              allowed="the --output and experiment of an earlier run")
+    if not resume and folder.exists() and any(folder.iterdir()):
+        raise ExperimentError("the run folder exists already (use --resume to continue it, or another --output)",
+                              given=str(folder))
+    folder.parent.mkdir(parents=True, exist_ok=True)
+
+    address = address or os.environ.get("RAY_ADDRESS")
+    _init_ray(address, quiet)
+    import ray
+
+    cpus = int(ray.cluster_resources().get("CPU", 0))
+    need = trial_cpus(experiment)
+    if need > cpus:
+        raise ExperimentError(f"one seed needs {need} CPUs but the Ray cluster has {cpus}; the trial would wait forever",
+                              key="algorithm.num_env_runners", given=experiment.algorithm.num_env_runners,
+                              allowed=f"at most {cpus - 1}")
+    printer(f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps, "
+            f"{need} CPU(s) per seed, {cpus} CPU(s) in Ray ({'cluster ' + address if address else 'embedded'}): "
+            f"up to {max(cpus // need, 1)} seed(s) at once; writing {folder}")
+
+    param_space = config.debugging(seed=tune.grid_search(list(training.seeds)))
+    recorder = RunRecorder(experiment, printer)
+    from ray.tune.logger import JsonLoggerCallback, TBXLoggerCallback
+
+    run_config = tune.RunConfig(
+        name=experiment.name,
+        storage_path=str(folder.parent),
+        stop={"env_steps_total": training.timesteps},
+        checkpoint_config=tune.CheckpointConfig(num_to_keep=training.keep_checkpoints,
+                                                checkpoint_frequency=training.checkpoint_every,
+                                                checkpoint_at_end=True),
+        failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+        callbacks=[recorder, JsonLoggerCallback(), TBXLoggerCallback()],
+        verbose=0,
+    )
+    start = time.perf_counter()
+    if resume:
+        tuner = tune.Tuner.restore(str(folder), trainable=ExperimentPPO, param_space=param_space,
+                                   resume_unfinished=True, resume_errored=True)
+    else:
+        tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
+                           tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: f"seed_{seed_of(t)}",
+                                                       trial_name_creator=lambda t: f"seed_{seed_of(t)}"))
+    grid = tuner.fit()
+    results = [_seed_result(r) for r in grid]
+    printer(summary(experiment, results, time.perf_counter() - start, folder))
+    return results
+
+
+def _seed_result(result) -> SeedResult:
+    metrics = result.metrics or {}
+    folder = Path(result.path)
+    error = None
+    if result.error is not None:
+        text = str(result.error).strip().splitlines()
+        error = next((line for line in reversed(text) if line.strip()), repr(result.error))
+    return SeedResult(seed=int(result.config["seed"]), status="ERROR" if result.error else "TERMINATED",
+                      folder=folder, iterations=int(metrics.get("training_iteration", 0)),
+                      env_steps=int(metrics.get("env_steps_total", 0)), error=error)
+
+
+def summary(experiment: Experiment, results: list[SeedResult], seconds: float, folder: Path) -> str:
+    lines = [f"{experiment.name}: {sum(r.status != 'ERROR' for r in results)} of {len(results)} seed(s) finished "
+             f"in {seconds:,.0f} s; run folder {folder}"]
+    for r in sorted(results, key=lambda r: r.seed):
+        state = "ok" if r.status != "ERROR" else f"FAILED: {r.error}"
+        lines.append(f"  seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
+                     f"{r.folder / PROGRESS_FILE}")
+    return "\n".join(lines)

@@ -1,0 +1,154 @@
+"""Training end to end on the smoke experiment: sweep, outputs, curriculum on the runners,
+failure isolation, kill and resume. Ray starts once for the in-process tests."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from corl_inspect import ExperimentError, load_experiment, make_env
+from corl_inspect.cli import main
+from tests.conftest import EXPERIMENTS, ROOT
+
+SMOKE = EXPERIMENTS / "smoke.yaml"
+
+
+@pytest.fixture(scope="module")
+def ray_session():
+    import ray
+
+    from corl_inspect.training.sweep import _init_ray
+
+    _init_ray(None, quiet=True)
+    yield ray
+    ray.shutdown()
+
+
+def read_progress(folder):
+    with (folder / "progress.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_sweep_of_two_seeds_writes_everything(ray_session, tmp_path):
+    from corl_inspect.training.sweep import train
+
+    experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]"])
+    lines = []
+    results = train(experiment, tmp_path, printer=lines.append)
+    assert [r.status for r in results] == ["TERMINATED", "TERMINATED"]
+    rows = {}
+    for seed in (0, 1):
+        folder = tmp_path / "smoke" / f"seed_{seed}"
+        progress = read_progress(folder)
+        assert [int(r["iteration"]) for r in progress] == [1, 2]
+        assert int(progress[-1]["env_steps"]) >= 480 and float(progress[-1]["env_steps_per_s"]) > 0
+        assert progress[-1]["eval/inspected_fraction"] != "" and progress[-1]["train/delta_v"] != ""
+        saved = yaml.safe_load((folder / "experiment.yaml").read_text())
+        assert saved["training"]["seeds"] == [seed] and saved["name"] == "smoke"
+        info = json.loads((folder / "run_info.json").read_text())
+        assert len(info["git"]["commit"] or "") == 40
+        checkpoints = sorted(folder.glob("checkpoint_*"))
+        assert checkpoints and (checkpoints[-1] / "curricula.json").is_file()
+        rows[seed] = progress[-1]
+    assert rows[0]["train/return"] != rows[1]["train/return"]  # different seeds, different runs
+    # the curriculum moved w down from 0.01 (inspected fraction below 0.8), 0.001 per 120-step block
+    assert float(rows[0]["curriculum/delta_v_weight"]) == pytest.approx(0.01 - 0.001 * 4, abs=1e-9)
+    assert any("seed 1 | it    2" in line for line in lines) and "2 of 2 seed(s) finished" in lines[-1]
+
+
+def test_curriculum_value_reaches_the_envs_of_every_runner(ray_session):
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    experiment = load_experiment(SMOKE, ["algorithm.num_env_runners=1"])
+    algo = ExperimentPPO(config=ppo_config(experiment, seed=3))
+    try:
+        for _ in range(2):
+            algo.train()
+        value = algo.curricula["delta_v_weight"].value
+        assert value < 0.01
+
+        def read(runner):
+            return None if runner.env is None else runner.env.unwrapped.get_parameter("rewards.delta_v.weight")
+
+        seen = algo.env_runner_group.foreach_env_runner(read, local_env_runner=True)
+        remote = [v for v in seen if v is not None]
+        assert algo.env_runner_group.num_remote_env_runners() == 1 and len(remote) == 1
+        # the envs hold the value pushed before the last sampling; the driver has moved on since
+        assert remote[0] == pytest.approx(value + 0.002)
+        algo.train()
+        assert algo.env_runner_group.foreach_env_runner(read, local_env_runner=False)[0] == pytest.approx(value)
+    finally:
+        algo.stop()
+
+
+def _seed_whose_first_start(beyond: bool, x: float = 40.0):
+    """A seed whose first reset puts some copy at position x > `x` m (or none)."""
+    for seed in range(100):
+        _, info = make_env(load_experiment(SMOKE), num_envs=4).reset(seed=seed)
+        if (info["position"][:, 0] > x).any() == beyond:
+            return seed
+    raise AssertionError("no such seed")
+
+
+def test_a_failing_seed_is_reported_and_the_other_finishes(ray_session, tmp_path):
+    from corl_inspect.training.sweep import train
+
+    bad, good = _seed_whose_first_start(True), _seed_whose_first_start(False)
+    experiment = load_experiment(SMOKE, [
+        f"training.seeds=[{bad}, {good}]", "plugins=[plugins.inspection, plugins.examples.fault_injection]",
+        "env.sensors.fault={plugin: fail_on_first_start, axis: 0, above: 40.0}",
+    ])
+    lines = []
+    results = {r.seed: r for r in train(experiment, tmp_path, printer=lines.append)}
+    assert results[bad].status == "ERROR" and "injected fault" in results[bad].error
+    assert results[good].status == "TERMINATED" and results[good].iterations == 2
+    assert "1 of 2 seed(s) finished" in lines[-1] and "injected fault" in lines[-1]
+
+
+def test_bad_input_is_refused_before_ray_starts(tmp_path, capsys):
+    assert main(["train", str(SMOKE), "--set", "algorithm.lr=-1", "--output", str(tmp_path)]) == 2
+    assert "algorithm.lr" in capsys.readouterr().err
+    assert main(["train", str(SMOKE), "--set", "algorithm.rllib={training: {no_such_option: 1}}",
+                 "--output", str(tmp_path)]) == 2
+    assert "no_such_option" in capsys.readouterr().err
+    assert main(["train", str(SMOKE), "--resume", "--output", str(tmp_path / "nowhere")]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    with pytest.raises(ExperimentError, match="curriculum follows a metric"):
+        load_experiment(SMOKE, ["training.curricula.delta_v_weight.metric=fuel"])
+    with pytest.raises(ExperimentError, match="cannot change this parameter"):
+        load_experiment(SMOKE, ["training.curricula.delta_v_weight.parameter=rewards.delta_v.source"])
+    assert not (tmp_path / "smoke").exists()
+
+
+def test_killed_run_resumes_from_its_checkpoints(tmp_path):
+    command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(tmp_path),
+               "--timesteps", "2400"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    first = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    folder = tmp_path / "smoke" / "seed_0"
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        if (folder / "progress.csv").is_file() and len(read_progress(folder)) >= 4:
+            break
+        time.sleep(0.5)
+    os.killpg(first.pid, signal.SIGKILL)  # as if the machine were lost
+    first.wait()
+    done_before = len(read_progress(folder))
+    assert 4 <= done_before < 10
+    second = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
+    progress = read_progress(folder)
+    iterations = [int(r["iteration"]) for r in progress]
+    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 2400
+    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
+    # w falls by 0.002 per iteration (two blocks) to its floor, across the restart too
+    expected = np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001)
+    np.testing.assert_allclose(weights, expected, atol=1e-9)
