@@ -7,6 +7,8 @@ STAMP := $(VENV)/.installed
 
 setup: install
 	$(VENV)/bin/corl-inspect rollout experiments/inspection_binary.yaml --episodes 16
+	rm -rf runs/setup
+	$(VENV)/bin/corl-inspect train experiments/smoke.yaml --seeds 0 1 --output runs/setup
 
 install: $(STAMP)
 

@@ -53,6 +53,9 @@ def _init_ray(address: str | None, quiet: bool) -> None:
     if address:
         ray.init(address=address, **kwargs)
     else:
+        # embedded Ray serves this machine alone: keep it on the loopback address (Ray's
+        # switch for that is named after the platforms where it is the default)
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
         ray.init(**kwargs)
     logging.getLogger("ray.rllib").setLevel(logging.ERROR)
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
