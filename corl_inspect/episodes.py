@@ -23,8 +23,9 @@ class EpisodeAccumulator:
         self.values = {name: np.zeros(num_envs) for name in self.metrics}
 
     def add(self, started: np.ndarray, reward: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
-        """Fold in one step: `started` copies begin anew from this step's info (their reward
-        is not counted); the others add theirs. Returns the episode so far, per copy."""
+        """Fold in one step: `started` copies begin anew from this step's values (`info`: the
+        raw info quantities by name; their reward is not counted); the others add theirs.
+        Returns the episode so far, per copy."""
         running = ~started
         self.returns = np.where(started, 0.0, self.returns + reward)
         self.lengths = np.where(started, 0, self.lengths + 1)

@@ -58,6 +58,7 @@ class Pipeline:
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
+        self.info_level = "full"  # or "episode": outcome, episode_step and finished episodes only
 
     # --- the two entry points ---------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None):
@@ -118,22 +119,24 @@ class Pipeline:
         terminated = ended & ~truncated
         self.needs_reset = ended
         obs = np.concatenate([g.plugin.observe(signals) for g in self.glues], axis=1).astype(np.float32)
-        info = self._info(signals, terms, self._outcome_names[code])
-        episode = self.episodes.add(started, reward, info)
+        raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
+        info = self._info(raw, terms, self._outcome_names[code])
+        episode = self.episodes.add(started, reward, raw)
         info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
         info["_episode"] = ended
         return obs, reward, terminated, truncated, info
 
-    def _info(self, signals: Signals, terms: dict[str, np.ndarray], outcome: np.ndarray) -> dict[str, Any]:
+    def _info(self, raw: dict[str, np.ndarray], terms: dict[str, np.ndarray], outcome: np.ndarray) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
         step an episode ends, `episode` (masked to the copies that ended) holds its return,
         length and the experiment's metrics."""
         mask = self._all
         info: dict[str, Any] = {}
-        for name, (source, field) in self.info_sources.items():
-            info[name], info["_" + name] = signals[source][field], mask
-        info["reward_terms"] = {**terms, **{"_" + k: mask for k in terms}}
-        info["_reward_terms"] = mask
+        if self.info_level == "full":
+            for name, value in raw.items():
+                info[name], info["_" + name] = value, mask
+            info["reward_terms"] = {**terms, **{"_" + k: mask for k in terms}}
+            info["_reward_terms"] = mask
         info["outcome"], info["_outcome"] = outcome, mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
         return info

@@ -24,14 +24,18 @@ class ExperimentVectorEnv(gym.vector.VectorEnv):
     `reset(seed=S)` makes the episode sequence reproducible bit for bit; `options` may set
     the initial condition (keys the simulator names, e.g. position, velocity, sun_angle), as one
     value for all copies or one per copy. `set_parameter("rewards.delta_v.weight", w)` changes a
-    tunable parameter on all copies from the next step on.
+    tunable parameter on all copies from the next step on. `info="episode"` keeps only `outcome`,
+    `episode_step` and the finished `episode` in info (what a trainer reads), which is cheaper
+    to pass through per-copy info wrappers.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, experiment: Experiment | str | Path, num_envs: int = 1, seed: int | None = None) -> None:
+    def __init__(self, experiment: Experiment | str | Path, num_envs: int = 1, seed: int | None = None,
+                 info: str = "full") -> None:
         self.experiment = as_experiment(experiment)
         self.pipeline = assemble(self.experiment, num_envs)
+        self.pipeline.info_level = info
         self.num_envs = num_envs
         self.single_observation_space = self.pipeline.observation_space
         self.single_action_space = self.pipeline.action_space

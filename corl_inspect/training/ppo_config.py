@@ -16,6 +16,7 @@ def env_config(experiment: Experiment, parameters: dict[str, float] | None = Non
     """What every env runner needs to build the env, in plain data."""
     return {
         "experiment": experiment.to_plain(),
+        "info": "episode",  # RLlib reads only outcomes and finished episodes from info
         "parameters": dict(parameters or {}),
         "outcomes": [c.key for c in experiment.section("dones")],
         "curricula": {name: c.metric for name, c in experiment.training.curricula.items()} if experiment.training else {},
@@ -31,7 +32,10 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
     a = experiment.algorithm
     config = (
         PPOConfig()
-        .environment(rllib_env.register(), env_config=env_config(experiment))
+        # the env clips actions to its bounds itself; RLlib's per-item unsquash (identity for
+        # [-1, 1] bounds) costs a fifth of the sampling time, so it is switched off
+        .environment(rllib_env.register(), env_config=env_config(experiment), normalize_actions=False,
+                     clip_actions=False)
         .env_runners(
             num_env_runners=a.num_env_runners,
             num_envs_per_env_runner=a.num_envs_per_env_runner,

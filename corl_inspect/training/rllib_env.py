@@ -16,7 +16,8 @@ ENV_NAME = "corl_inspect_vector_env"
 
 
 def create_env(env_config: dict[str, Any]) -> ExperimentVectorEnv:
-    env = ExperimentVectorEnv(load_experiment(env_config["experiment"]), num_envs=int(env_config.get("num_envs", 1)))
+    env = ExperimentVectorEnv(load_experiment(env_config["experiment"]), num_envs=int(env_config.get("num_envs", 1)),
+                              info=env_config.get("info", "full"))
     for path, value in env_config.get("parameters", {}).items():
         env.set_parameter(path, value)
     return env

@@ -1,0 +1,81 @@
+"""End-to-end PPO training speed (sampling + learning), RLlib against a minimal loop doing the same work.
+
+    .venv/bin/python benchmarks/train_throughput.py [--iterations-paper 8] [--iterations-tuned 4]
+
+Two settings of the binary experiment: the paper's (1 env, batch 1500, minibatch 1500, 30 epochs)
+and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For each: env-steps/s
+of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread) and of
+`benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
+and the ratio. Time is measured from the first iteration's end, so set-up is left out.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "fatal")
+
+import torch  # noqa: E402
+
+from corl_inspect import load_experiment  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+BINARY = ROOT / "experiments/inspection_binary.yaml"
+SETTINGS = {
+    "paper": dict(num_envs=1, batch=1500, minibatch=1500, epochs=30),
+    "tuned": dict(num_envs=32, batch=8192, minibatch=512, epochs=10),
+}
+
+
+def experiment_for(s: dict):
+    return load_experiment(BINARY, [f"algorithm.num_envs_per_env_runner={s['num_envs']}",
+                                    f"algorithm.train_batch_size={s['batch']}",
+                                    f"algorithm.minibatch_size={s['minibatch']}",
+                                    f"algorithm.num_epochs={s['epochs']}", "training.evaluation.every=0"])
+
+
+def rllib_rate(experiment, iterations: int) -> float:
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    algo = ExperimentPPO(config=ppo_config(experiment, seed=0))
+    try:
+        first = algo.train()  # warm-up: build, first sampling
+        start, steps0 = time.perf_counter(), first["env_steps_total"]
+        for _ in range(iterations):
+            result = algo.train()
+        return (result["env_steps_total"] - steps0) / (time.perf_counter() - start)
+    finally:
+        algo.stop()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations-paper", type=int, default=8)
+    parser.add_argument("--iterations-tuned", type=int, default=4)
+    args = parser.parse_args()
+    import ray
+
+    from benchmarks.minimal_ppo import run as minimal_run
+    from corl_inspect.training.sweep import _init_ray
+
+    torch.set_num_threads(1)
+    _init_ray(None, quiet=True)
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+          f"torch {torch.__version__}, ray {ray.__version__}")
+    print(f"{'setting':<8} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
+    for name, s in SETTINGS.items():
+        iterations = args.iterations_paper if name == "paper" else args.iterations_tuned
+        experiment = experiment_for(s)
+        rllib = rllib_rate(experiment, iterations)
+        minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations=1)  # warm-up
+        minimal = minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations)
+        print(f"{name:<8} {rllib:>14,.0f} {minimal:>16,.0f} {rllib / minimal:>16.2f}")
+    ray.shutdown()
+
+
+if __name__ == "__main__":
+    main()
