@@ -71,8 +71,8 @@ def test_curriculum_value_reaches_the_envs_of_every_runner(ray_session):
     try:
         for _ in range(2):
             algo.train()
-        value = algo.curricula["delta_v_weight"].value
-        assert value < 0.01
+        value = algo.curriculum.curricula["delta_v_weight"].value
+        assert value == pytest.approx(0.01 - 0.002 * 2)
 
         def read(runner):
             return None if runner.env is None else runner.env.unwrapped.get_parameter("rewards.delta_v.weight")
@@ -80,10 +80,9 @@ def test_curriculum_value_reaches_the_envs_of_every_runner(ray_session):
         seen = algo.env_runner_group.foreach_env_runner(read, local_env_runner=True)
         remote = [v for v in seen if v is not None]
         assert algo.env_runner_group.num_remote_env_runners() == 1 and len(remote) == 1
-        # the envs hold the value pushed before the last sampling; the driver has moved on since
-        assert remote[0] == pytest.approx(value + 0.002)
-        algo.train()
-        assert algo.env_runner_group.foreach_env_runner(read, local_env_runner=False)[0] == pytest.approx(value)
+        assert remote[0] == pytest.approx(value)  # read from the env inside the remote runner
+        # a rebuilt runner starts from the current value too
+        assert algo.config.env_config["parameters"] == {"rewards.delta_v.weight": pytest.approx(value)}
     finally:
         algo.stop()
 

@@ -10,6 +10,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
+from corl_inspect.training.curriculum_callback import CurriculumCallback
 
 
 def env_config(experiment: Experiment, parameters: dict[str, float] | None = None) -> dict:
@@ -48,7 +49,7 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
         )
         .rl_module(model_config=DefaultModelConfig(
             fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic))
-        .callbacks(EpisodeMetrics)
+        .callbacks([EpisodeMetrics, CurriculumCallback])
         .debugging(seed=seed, log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=1)
     )
