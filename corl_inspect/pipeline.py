@@ -119,12 +119,23 @@ class Pipeline:
         terminated = ended & ~truncated
         self.needs_reset = ended
         obs = np.concatenate([g.plugin.observe(signals) for g in self.glues], axis=1).astype(np.float32)
+        if not np.isfinite(obs).all():
+            self._refuse_non_finite(obs)
         raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
         info = self._info(raw, terms, self._outcome_names[code])
         episode = self.episodes.add(started, reward, raw)
         info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
         info["_episode"] = ended
         return obs, reward, terminated, truncated, info
+
+    def _refuse_non_finite(self, obs: np.ndarray) -> None:
+        widths = [g.plugin.space(self.signal_spaces).shape[0] for g in self.glues]
+        bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
+        edges = np.cumsum(widths)
+        glue = self.glues[int(np.searchsorted(edges, bad_columns[0], side="right"))].key
+        copies = np.flatnonzero(~np.isfinite(obs).all(axis=1))
+        raise FloatingPointError(f"observation slice {glue!r} is NaN or inf in copies {copies[:8].tolist()}: "
+                                 f"a plugin computed a non-finite value")
 
     def _info(self, raw: dict[str, np.ndarray], terms: dict[str, np.ndarray], outcome: np.ndarray) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
