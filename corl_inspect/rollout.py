@@ -39,7 +39,8 @@ def first_episodes(experiment: Experiment, episodes: int, seed: int, policy: Pol
     """Exactly one episode in each of `episodes` copies, from the initial conditions that
     `seed` (and `options`) give: the same set of starts every call. Ordered by copy."""
     env = make_env(experiment, num_envs=episodes, seed=seed)
-    obs, _ = env.reset(seed=seed, options=options)
+    obs, info = env.reset(seed=seed, options=options)
+    starts = start_columns(info)
     pending = np.ones(episodes, dtype=bool)
     rows: list[dict[str, Any]] = []
     while pending.any():
@@ -47,7 +48,27 @@ def first_episodes(experiment: Experiment, episodes: int, seed: int, policy: Pol
         ended = (terminated | truncated) & pending
         rows += finished_episodes(info, ended)
         pending &= ~ended
+    for row in rows:
+        row.update({key: float(values[row["copy"]]) for key, values in starts.items()})
     return sorted(rows, key=lambda r: r["copy"])
+
+
+def start_columns(info: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The raw info quantities at reset as per-copy columns: `start_<key>` for a scalar,
+    `start_<key>_<i>` for each element of a vector (e.g. start_position_0)."""
+    columns: dict[str, np.ndarray] = {}
+    for key, value in info.items():
+        if key.startswith("_") or isinstance(value, dict) or key in ("outcome", "episode_step"):
+            continue
+        value = np.asarray(value)
+        if value.dtype.kind not in "fiub":
+            continue
+        if value.ndim == 1:
+            columns[f"start_{key}"] = value
+        elif value.ndim == 2:
+            for i in range(value.shape[1]):
+                columns[f"start_{key}_{i}"] = value[:, i]
+    return columns
 
 
 def summary(episodes: list[dict[str, Any]]) -> str:

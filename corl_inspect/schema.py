@@ -49,6 +49,8 @@ class MetricSpec(Strict):
 
     info: str = Field(description="key of a per-step info value (see env.info)")
     reduce: Literal["last", "sum", "mean", "max", "min"]
+    label: str | None = Field(None, description="name in tables and figures, with its unit")
+    scale: float = Field(1.0, description="factor for tables and figures (e.g. 100 for a fraction in %)")
 
 
 class ExperimentSpec(Strict):

@@ -58,10 +58,10 @@ env:
     time: sim.time
 
 metrics:   # per-episode metrics, logged by name in rollouts, training and evaluation
-  inspected_fraction: {info: inspected_fraction, reduce: last}
-  points_inspected: {info: points_inspected, reduce: last}
-  delta_v: {info: delta_v, reduce: sum}        # total delta-V of the episode, m/s
-  duration: {info: time, reduce: last}         # episode length, s
+  inspected_fraction: {info: inspected_fraction, reduce: last, label: "inspected [%]", scale: 100}
+  points_inspected: {info: points_inspected, reduce: last, label: "points inspected"}
+  delta_v: {info: delta_v, reduce: sum, label: "delta-V [m/s]"}          # total of the episode
+  duration: {info: time, reduce: last, label: "episode length [s]"}
 
 algorithm:   # RLlib PPO as the paper's reference configuration trained it (SPEC "Learning setup")
   lr: 5.0e-5

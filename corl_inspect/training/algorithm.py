@@ -61,7 +61,8 @@ class ExperimentPPO(PPO):
 
     def save_checkpoint(self, checkpoint_dir: str) -> None:
         super().save_checkpoint(checkpoint_dir)
-        state = {**self.curriculum.state(), "steps_before": getattr(self, "_steps_before", 0)}
+        state = {**self.curriculum.state(), "steps_before": getattr(self, "_steps_before", 0),
+                 "iteration": self.iteration}
         (Path(checkpoint_dir) / CURRICULA_FILE).write_text(json.dumps(state, indent=1))
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:

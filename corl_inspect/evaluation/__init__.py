@@ -1,0 +1,1 @@
+"""Frozen-policy evaluation of a run, statistics over seeds, report figures, export."""
