@@ -3,6 +3,7 @@
     corl-inspect check EXPERIMENT [--set KEY=VALUE ...]       validate, print the resolved file
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
+    corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
 """
 from __future__ import annotations
 
@@ -55,6 +56,16 @@ def _train(args) -> int:
     return 0 if all(r.status != "ERROR" for r in results) else 1
 
 
+def _evaluate(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.evaluation.evaluate import evaluate_run
+
+    evaluate_run(Path(args.run_dir), episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
+                 seed=args.seed, reps=args.bootstrap_reps)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -77,6 +88,15 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
     tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
     tr.set_defaults(run=_train)
+    ev = sub.add_parser("evaluate", help="evaluate every seed's frozen policy; IQM and 95 %% CIs over seeds")
+    ev.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
+    ev.add_argument("--episodes", type=int, default=100, help="episodes per seed (default 100)")
+    ev.add_argument("--checkpoint", default="final", help="final (default), best, or a checkpoint folder")
+    ev.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override the evaluation env (after training.evaluation.overrides)")
+    ev.add_argument("--seed", type=int, help="seed of the starts (default: training.evaluation.seed)")
+    ev.add_argument("--bootstrap-reps", type=int, default=10_000, help="bootstrap resamples (default 10000)")
+    ev.set_defaults(run=_evaluate)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

@@ -18,3 +18,26 @@ def binary():
 @pytest.fixture(scope="session")
 def blinn_phong():
     return load_experiment(BLINN_PHONG)
+
+
+@pytest.fixture(scope="session")
+def ray_session():
+    """One embedded Ray for the in-process training tests."""
+    import ray
+
+    from corl_inspect.training.sweep import _init_ray
+
+    _init_ray(None, quiet=True)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="session")
+def smoke_run(ray_session, tmp_path_factory):
+    """The smoke experiment trained for two seeds: (run folder, printed lines, results)."""
+    from corl_inspect.training.sweep import train
+
+    out = tmp_path_factory.mktemp("runs")
+    lines: list[str] = []
+    results = train(load_experiment(EXPERIMENTS / "smoke.yaml", ["training.seeds=[0, 1]"]), out, printer=lines.append)
+    return out / "smoke", lines, results

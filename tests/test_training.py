@@ -19,32 +19,17 @@ from tests.conftest import EXPERIMENTS, ROOT
 SMOKE = EXPERIMENTS / "smoke.yaml"
 
 
-@pytest.fixture(scope="module")
-def ray_session():
-    import ray
-
-    from corl_inspect.training.sweep import _init_ray
-
-    _init_ray(None, quiet=True)
-    yield ray
-    ray.shutdown()
-
-
 def read_progress(folder):
     with (folder / "progress.csv").open() as f:
         return list(csv.DictReader(f))
 
 
-def test_sweep_of_two_seeds_writes_everything(ray_session, tmp_path):
-    from corl_inspect.training.sweep import train
-
-    experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]"])
-    lines = []
-    results = train(experiment, tmp_path, printer=lines.append)
+def test_sweep_of_two_seeds_writes_everything(smoke_run):
+    run, lines, results = smoke_run
     assert [r.status for r in results] == ["TERMINATED", "TERMINATED"]
     rows = {}
     for seed in (0, 1):
-        folder = tmp_path / "smoke" / f"seed_{seed}"
+        folder = run / f"seed_{seed}"
         progress = read_progress(folder)
         assert [int(r["iteration"]) for r in progress] == [1, 2]
         assert int(progress[-1]["env_steps"]) >= 480 and float(progress[-1]["env_steps_per_s"]) > 0

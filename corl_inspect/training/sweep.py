@@ -56,7 +56,7 @@ def _init_ray(address: str | None, quiet: bool) -> None:
         # embedded Ray serves this machine alone: keep it on the loopback address (Ray's
         # switch for that is named after the platforms where it is the default)
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-        ray.init(**kwargs)
+        ray.init(address="local", **kwargs)  # a new instance, never a stray cluster left on the machine
     logging.getLogger("ray.rllib").setLevel(logging.ERROR)
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
 

@@ -1,0 +1,80 @@
+"""`corl-inspect evaluate` on a real (smoke) run: files, equal footing, determinism, errors."""
+import csv
+import json
+import shutil
+
+import pytest
+
+from corl_inspect import ExperimentError
+from corl_inspect.cli import main
+from corl_inspect.evaluation.evaluate import evaluate_run
+from corl_inspect.evaluation.run_dir import seed_runs
+
+
+def read_rows(path):
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def evaluated(smoke_run, tmp_path_factory):
+    run = tmp_path_factory.mktemp("copy") / "smoke"
+    shutil.copytree(smoke_run[0], run)  # evaluate a copy: the run may come from another machine
+    summary = evaluate_run(run, episodes=6, reps=500, printer=lambda line: None)
+    return run, summary
+
+
+def test_episodes_file_has_every_seed_on_the_same_starts(evaluated):
+    run, _ = evaluated
+    rows = read_rows(run / "eval" / "episodes.csv")
+    assert len(rows) == 12 and {r["seed"] for r in rows} == {"0", "1"}
+    for column in ("outcome", "return", "length", "inspected_fraction", "delta_v", "duration", "start_position_0"):
+        assert column in rows[0]
+    starts = {(r["seed"], r["episode"]): (r["start_position_0"], r["start_sun_angle"]) for r in rows}
+    for episode in range(6):
+        assert starts[("0", str(episode))] == starts[("1", str(episode))]
+
+
+def test_summary_reports_iqm_and_intervals_for_every_metric(evaluated):
+    run, summary = evaluated
+    saved = json.loads((run / "eval" / "summary.json").read_text())
+    assert saved["seeds"] == [0, 1] and saved["episodes_per_seed"] == 6
+    assert saved["overrides"] == ["env.rewards.delta_v.weight=0.1"]
+    inspected = saved["metrics"]["inspected_fraction"]
+    assert inspected["label"] == "inspected [%]"
+    assert inspected["ci95"][0] <= inspected["iqm"] <= inspected["ci95"][1] and inspected["iqm"] > 1  # in percent
+    assert abs(sum(saved["outcome_rates"].values()) - 1.0) < 1e-9
+    text = (run / "eval" / "summary.md").read_text()
+    assert "inspected [%]" in text and "delta-V [m/s]" in text and "2 seeds (0, 1)" in text
+
+
+def test_evaluation_is_deterministic(evaluated, tmp_path):
+    run, _ = evaluated
+    first = (run / "eval" / "episodes.csv").read_text()
+    evaluate_run(run, episodes=6, reps=500, printer=lambda line: None)
+    assert (run / "eval" / "episodes.csv").read_text() == first
+
+
+def test_best_and_explicit_checkpoints(evaluated):
+    run, _ = evaluated
+    seed = seed_runs(run)[0]
+    assert seed.checkpoint("best") in seed.checkpoints()
+    assert seed.checkpoint(seed.checkpoints()[0].name) == seed.checkpoints()[0]
+
+
+def test_clear_errors(evaluated, tmp_path, capsys):
+    run, _ = evaluated
+    with pytest.raises(ExperimentError, match="not a run folder"):
+        seed_runs(tmp_path)
+    assert main(["evaluate", str(tmp_path / "missing")]) == 2
+    assert "run folder not found" in capsys.readouterr().err
+    broken = tmp_path / "broken"
+    shutil.copytree(run, broken)
+    for checkpoint in (broken / "seed_1").glob("checkpoint_*"):
+        shutil.rmtree(checkpoint)
+    before = (broken / "eval" / "episodes.csv").read_text()
+    assert main(["evaluate", str(broken)]) == 2
+    assert "seed 1 has no checkpoint" in capsys.readouterr().err
+    assert (broken / "eval" / "episodes.csv").read_text() == before  # nothing written was lost
+    assert main(["evaluate", str(run), "--checkpoint", "checkpoint_999"]) == 2
+    assert "not a checkpoint" in capsys.readouterr().err
