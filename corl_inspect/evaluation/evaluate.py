@@ -15,7 +15,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from corl_inspect.evaluation.run_dir import MODULE_PATH, SeedRun, seed_runs
+from corl_inspect.evaluation.run_dir import MODULE_PATH, seed_runs
 from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.experiment import Experiment
 from corl_inspect.rollout import first_episodes
