@@ -4,6 +4,7 @@
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
+    corl-inspect report RUN_DIR
 """
 from __future__ import annotations
 
@@ -66,6 +67,15 @@ def _evaluate(args) -> int:
     return 0
 
 
+def _report(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.evaluation.report import write_report
+
+    write_report(Path(args.run_dir))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -97,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--seed", type=int, help="seed of the starts (default: training.evaluation.seed)")
     ev.add_argument("--bootstrap-reps", type=int, default=10_000, help="bootstrap resamples (default 10000)")
     ev.set_defaults(run=_evaluate)
+    rp = sub.add_parser("report", help="training curves (IQM and 95 %% CI over seeds) and curricula as figures")
+    rp.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
+    rp.set_defaults(run=_report)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

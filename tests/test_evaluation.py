@@ -78,3 +78,20 @@ def test_clear_errors(evaluated, tmp_path, capsys):
     assert (broken / "eval" / "episodes.csv").read_text() == before  # nothing written was lost
     assert main(["evaluate", str(run), "--checkpoint", "checkpoint_999"]) == 2
     assert "not a checkpoint" in capsys.readouterr().err
+
+
+def test_report_figures_are_drawn_and_list_every_seed(evaluated):
+    import numpy as np
+    from PIL import Image
+
+    from corl_inspect.evaluation.report import write_report
+
+    run, _ = evaluated
+    report = write_report(run, reps=200, printer=lambda line: None)
+    text = report.read_text()
+    assert "seed 0:" in text and "seed 1:" in text and "inspected [%]" in text  # the evaluation table
+    for name in ("eval_curves.png", "train_curves.png", "curricula.png"):
+        assert f"({name})" in text
+        image = np.asarray(Image.open(run / "report" / name).convert("L"), dtype=float)
+        assert image.shape[0] > 300 and image.shape[1] > 500
+        assert image.std() > 5  # not blank

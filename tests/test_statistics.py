@@ -53,3 +53,14 @@ def test_same_seed_same_interval_and_constant_scores():
     assert iqm_interval(scores, reps=500, seed=7) == iqm_interval(scores, reps=500, seed=7)
     flat = iqm_interval(np.full((4, 6), 2.5), reps=200)
     assert (flat.value, flat.low, flat.high) == (2.5, 2.5, 2.5)
+
+
+def test_curve_intervals_agree_with_pointwise_rliable_iqm():
+    from corl_inspect.evaluation.statistics import curve_intervals, iqm_interval
+
+    values = np.random.default_rng(5).normal(size=(7, 4)).cumsum(axis=1)
+    point, low, high = curve_intervals(values, reps=400)
+    for p in range(4):
+        alone = iqm_interval(values[:, p:p + 1], reps=400)
+        assert point[p] == pytest.approx(alone.value)
+        assert low[p] <= point[p] <= high[p]

@@ -31,7 +31,8 @@ def load_policy(checkpoint: Path):
     from corl_inspect.training.policy import deterministic_policy
 
     torch.set_num_threads(1)
-    logging.getLogger("ray.rllib").setLevel(logging.ERROR)  # a deprecation notice on every load
+    for name in ("ray.rllib", "ray._common.deprecation"):  # a deprecation notice on every load
+        logging.getLogger(name).setLevel(logging.ERROR)
     return deterministic_policy(RLModule.from_checkpoint(str(checkpoint / MODULE_PATH)))
 
 
@@ -115,7 +116,9 @@ def summary_markdown(experiment: Experiment, summary: dict[str, Any]) -> str:
              f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
              f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
              f"overrides: {', '.join(summary['overrides']) or 'none'}.",
-             "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval.", "",
+             "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval"
+             + (" (with a single seed the bootstrap over seeds has nothing to resample: the interval is a point)."
+                if len(summary["seeds"]) < 2 else "."), "",
              "| " + " | ".join(v["label"] for v in m.values()) + " |",
              "|" + "---|" * len(m),
              "| " + " | ".join(f"{v['iqm']:.4g} [{v['ci95'][0]:.4g}, {v['ci95'][1]:.4g}]" for v in m.values()) + " |",

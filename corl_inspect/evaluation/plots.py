@@ -1,0 +1,37 @@
+"""Figures of a run as PNG files (matplotlib, no screen needed)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from corl_inspect.evaluation.curves import Curve  # noqa: E402
+
+
+def plot_curves(curves: list[tuple[Curve, str, float]], path: Path, title: str, columns: int = 2) -> Path:
+    """A grid of panels, one per (curve, label, scale): thin lines per seed, the IQM over seeds
+    and its 95 % band."""
+    rows = max(1, -(-len(curves) // columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(6 * columns, 3.6 * rows), squeeze=False)
+    for ax, (c, label, scale) in zip(axes.flat, curves):
+        for seed, (steps, values) in sorted(c.per_seed.items()):
+            ax.plot(steps, values * scale, lw=0.7, alpha=0.35, label=f"seed {seed}")
+        if len(c.steps):
+            ax.fill_between(c.steps, c.low * scale, c.high * scale, color="C0", alpha=0.25, lw=0, label="95 % CI")
+            ax.plot(c.steps, c.iqm * scale, color="C0", lw=2, label="IQM over seeds")
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(curves):]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles[-2:], labels[-2:], loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
