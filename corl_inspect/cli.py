@@ -5,6 +5,7 @@
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
+    corl-inspect export RUN_DIR [--checkpoint final|best|PATH]
 """
 from __future__ import annotations
 
@@ -76,6 +77,15 @@ def _report(args) -> int:
     return 0
 
 
+def _export(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.evaluation.export import export_run
+
+    export_run(Path(args.run_dir), checkpoint=args.checkpoint)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -110,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     rp = sub.add_parser("report", help="training curves (IQM and 95 %% CI over seeds) and curricula as figures")
     rp.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
     rp.set_defaults(run=_report)
+    ex = sub.add_parser("export", help="each seed's actor as TorchScript (actor.pt) and ONNX (actor.onnx)")
+    ex.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
+    ex.add_argument("--checkpoint", default="final", help="final (default), best, or a checkpoint folder")
+    ex.set_defaults(run=_export)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

@@ -95,3 +95,24 @@ def test_report_figures_are_drawn_and_list_every_seed(evaluated):
         image = np.asarray(Image.open(run / "report" / name).convert("L"), dtype=float)
         assert image.shape[0] > 300 and image.shape[1] > 500
         assert image.std() > 5  # not blank
+
+
+def test_exported_actor_gives_the_checkpoints_actions(evaluated):
+    import numpy as np
+    import onnxruntime
+    import torch
+
+    from corl_inspect.evaluation.evaluate import load_policy
+    from corl_inspect.evaluation.export import export_run
+
+    run, _ = evaluated
+    folders = export_run(run, printer=lambda line: None)
+    assert [f.name for f in folders] == ["seed_0", "seed_1"]
+    obs = np.random.default_rng(1).normal(size=(64, 11)).astype(np.float32)
+    for seed, folder in zip((0, 1), folders):
+        reference = load_policy(seed_runs(run)[seed].checkpoint("final"))(obs)
+        plain = torch.jit.load(str(folder / "actor.pt"))(torch.as_tensor(obs)).numpy()
+        onnx = onnxruntime.InferenceSession(str(folder / "actor.onnx")).run(None, {"obs": obs})[0]
+        np.testing.assert_allclose(plain, reference, atol=1e-5)
+        np.testing.assert_allclose(onnx, reference, atol=1e-5)
+        assert plain.shape == (64, 3)
