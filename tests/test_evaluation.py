@@ -111,7 +111,7 @@ def test_exported_actor_gives_the_checkpoints_actions(evaluated):
     obs = np.random.default_rng(1).normal(size=(64, 11)).astype(np.float32)
     for seed, folder in zip((0, 1), folders):
         reference = load_policy(seed_runs(run)[seed].checkpoint("final"))(obs)
-        plain = torch.jit.load(str(folder / "actor.pt"))(torch.as_tensor(obs)).numpy()
+        plain = torch.jit.load(str(folder / "actor.pt"))(torch.as_tensor(obs)).detach().numpy()
         onnx = onnxruntime.InferenceSession(str(folder / "actor.onnx")).run(None, {"obs": obs})[0]
         np.testing.assert_allclose(plain, reference, atol=1e-5)
         np.testing.assert_allclose(onnx, reference, atol=1e-5)
