@@ -73,7 +73,7 @@ def _report(args) -> int:
 
     from corl_inspect.evaluation.report import write_report
 
-    write_report(Path(args.run_dir))
+    write_report(Path(args.run_dir), seed=args.seed, episodes=tuple(args.episodes), animate=not args.no_animation)
     return 0
 
 
@@ -119,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     ev.set_defaults(run=_evaluate)
     rp = sub.add_parser("report", help="training curves (IQM and 95 %% CI over seeds) and curricula as figures")
     rp.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
+    rp.add_argument("--seed", type=int, help="seed whose episodes are drawn (default: the first)")
+    rp.add_argument("--episodes", type=int, nargs="+", default=[0], help="evaluation starts to draw (default 0)")
+    rp.add_argument("--no-animation", action="store_true", help="skip the GIF (and MP4) animation")
     rp.set_defaults(run=_report)
     ex = sub.add_parser("export", help="each seed's actor as TorchScript (actor.pt) and ONNX (actor.onnx)")
     ex.add_argument("run_dir", help="a run folder, RUNS/<experiment>")

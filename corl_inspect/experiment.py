@@ -7,7 +7,7 @@ pydantic model). Reading builds nothing that outlives the call.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -17,7 +17,7 @@ from pydantic import ValidationError
 from corl_inspect.errors import ExperimentError, key_path
 from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
-from corl_inspect.schema import IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec
+from corl_inspect.schema import IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec, ReportSpec
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 from corl_inspect.yaml_loader import Origins, apply_override, leaf_paths, load_yaml, origin_of
 
@@ -47,6 +47,7 @@ class Experiment:
     metrics: Mapping[str, tuple[str, str]]  # metric name -> (info key, reduction)
     algorithm: AlgorithmSpec | None = None
     training: TrainingSpec | None = None
+    report: ReportSpec = field(default_factory=ReportSpec)
 
     @property
     def simulator(self) -> Component:
@@ -159,4 +160,4 @@ def read_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
                                   given=key, allowed=", ".join(env.info) or "none")
     return Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics,
-                      spec.algorithm, spec.training)
+                      spec.algorithm, spec.training, spec.report)

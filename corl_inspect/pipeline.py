@@ -59,6 +59,7 @@ class Pipeline:
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.info_level = "full"  # or "episode": outcome, episode_step and finished episodes only
+        self.last_signals: Signals = {}
 
     # --- the two entry points ---------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None):
@@ -109,6 +110,7 @@ class Pipeline:
         running = ~started
         flags = {d.key: d.plugin.check(signals) & running for d in self.dones}
         signals["dones"] = flags
+        self.last_signals = signals  # for recorders (figures, animations); not copied
         terms = {r.key: np.where(running, r.plugin.compute(signals, flags), 0.0) for r in self.rewards}
         reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
         code = np.zeros(self.num_envs, dtype=np.int64)

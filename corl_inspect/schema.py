@@ -53,6 +53,22 @@ class MetricSpec(Strict):
     scale: float = Field(1.0, description="factor for tables and figures (e.g. 100 for a fraction in %)")
 
 
+class EpisodeFigureSpec(Strict):
+    """What the episode figure and animation draw: info keys for time series and the 3-D path,
+    signals for a set of points that change colour when done."""
+
+    position: str = Field(description="info key of the (3,) position to draw in 3-D, m")
+    velocity: str | None = Field(None, description="info key of the (3,) velocity, m/s")
+    progress: str | None = Field(None, description="info key of a fraction in [0, 1], shown in %")
+    light_direction: str | None = Field(None, description="info key of a unit vector drawn as an arrow")
+    points: str | None = Field(None, description="signal 'source.field' of (N, 3) points, m")
+    points_done: str | None = Field(None, description="signal 'source.field' of (N,) booleans")
+
+
+class ReportSpec(Strict):
+    episode: EpisodeFigureSpec | None = None
+
+
 class ExperimentSpec(Strict):
     """The whole experiment file."""
 
@@ -61,5 +77,6 @@ class ExperimentSpec(Strict):
     plugins: list[str] = Field(default_factory=list, description="modules to import plugins from")
     env: EnvSpec
     metrics: dict[str, MetricSpec] = Field(default_factory=dict, description="per-episode metrics, logged by name")
+    report: ReportSpec = Field(default_factory=ReportSpec)
     algorithm: AlgorithmSpec | None = None
     training: TrainingSpec | None = None

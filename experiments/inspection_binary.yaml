@@ -52,6 +52,7 @@ env:
     position: sim.position
     velocity: sim.velocity
     sun_angle: sim.sun_angle
+    sun_direction: sim.sun_direction
     points_inspected: camera.inspected_count
     inspected_fraction: camera.inspected_fraction
     delta_v: sim.delta_v
@@ -62,6 +63,15 @@ metrics:   # per-episode metrics, logged by name in rollouts, training and evalu
   points_inspected: {info: points_inspected, reduce: last, label: "points inspected"}
   delta_v: {info: delta_v, reduce: sum, label: "delta-V [m/s]"}          # total of the episode
   duration: {info: time, reduce: last, label: "episode length [s]"}
+
+report:   # what the episode figure and animation draw (info keys and signals)
+  episode:
+    position: position                 # info key, m
+    velocity: velocity                 # info key, m/s
+    progress: inspected_fraction       # info key, shown in %
+    light_direction: sun_direction     # info key, unit vector
+    points: camera.points              # signal (E, N, 3), m
+    points_done: camera.inspected      # signal (E, N) bool
 
 algorithm:   # RLlib PPO as the paper's reference configuration trained it (SPEC "Learning setup")
   lr: 5.0e-5

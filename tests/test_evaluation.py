@@ -90,11 +90,18 @@ def test_report_figures_are_drawn_and_list_every_seed(evaluated):
     report = write_report(run, reps=200, printer=lambda line: None)
     text = report.read_text()
     assert "seed 0:" in text and "seed 1:" in text and "inspected [%]" in text  # the evaluation table
-    for name in ("eval_curves.png", "train_curves.png", "curricula.png"):
+    for name in ("eval_curves.png", "train_curves.png", "curricula.png", "episode_seed0_start0.png"):
         assert f"({name})" in text
         image = np.asarray(Image.open(run / "report" / name).convert("L"), dtype=float)
         assert image.shape[0] > 300 and image.shape[1] > 500
         assert image.std() > 5  # not blank
+    gif = Image.open(run / "report" / "episode_seed0_start0.gif")
+    assert gif.n_frames > 5 and gif.size[0] > 200
+    gif.seek(0)
+    first = np.asarray(gif.convert("L"), dtype=float)
+    gif.seek(gif.n_frames - 1)
+    last = np.asarray(gif.convert("L"), dtype=float)
+    assert first.std() > 5 and np.abs(first - last).mean() > 0.1  # it moves
 
 
 def test_exported_actor_gives_the_checkpoints_actions(evaluated):

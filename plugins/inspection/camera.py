@@ -56,7 +56,8 @@ class CameraParams(Params):
 class InspectionCamera(Sensor):
     """Marks points inspected when in the perception cone and usably lit; once inspected, always.
 
-    Outputs: inspected (E, N) bool (valid until the next step), inspected_count (E,),
+    Outputs: points (E, N, 3) m (a read-only view of the chief's points), inspected (E, N) bool
+    (valid until the next step), inspected_count (E,),
     inspected_fraction (E,), remaining (E,), and new_points (E,): points inspected since the
     last reward, so the points seen at reset are paid with the first step's reward.
     """
@@ -72,11 +73,13 @@ class InspectionCamera(Sensor):
         self._points, self._radius, self._sun_distance = sim.points, sim.chief_radius, sim.sun_distance
         self._inspected = np.zeros((context.num_envs, len(self._points)), dtype=bool)
         self._paid = np.zeros(context.num_envs)
+        self._points_view = np.broadcast_to(self._points, (context.num_envs, *self._points.shape))  # no copy
 
     def output_spaces(self) -> dict[str, spaces.Box]:
         n = len(self._points)
         count = spaces.Box(0.0, float(n), (), np.float64)
         return {
+            "points": spaces.Box(-np.inf, np.inf, (n, 3), np.float64),
             "inspected": spaces.Box(0, 1, (n,), np.bool_),
             "inspected_count": count,
             "inspected_fraction": spaces.Box(0.0, 1.0, (), np.float64),
@@ -111,6 +114,7 @@ class InspectionCamera(Sensor):
         self._paid = np.where(started, 0.0, count)
         n = len(self._points)
         return {
+            "points": self._points_view,
             "inspected": self._inspected,
             "inspected_count": count,
             "inspected_fraction": count / n,

@@ -1,0 +1,92 @@
+"""The paper's episode figure and an animation, from an `EpisodeRecord`.
+
+Figure: the 3-D path around the origin coloured by time (cyan at the start), the light
+direction, points done (green) or not (red) at the end; over time the progress in %, position,
+velocity and actions. Animation: the path growing, points changing colour, the light turning.
+"""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+
+from corl_inspect.evaluation.episode_record import EpisodeRecord  # noqa: E402
+
+AXES = ("x", "y", "z")
+
+
+def _scene(ax, r: EpisodeRecord, upto: int) -> None:
+    """Draw the 3-D scene at frame `upto` on `ax`."""
+    span = max(float(np.abs(r.position).max()), 1.0) * 1.05
+    if r.points is not None:
+        radius = float(np.linalg.norm(r.points, axis=1).max())
+        u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
+        ax.plot_surface(radius * np.cos(u) * np.sin(v), radius * np.sin(u) * np.sin(v), radius * np.cos(v),
+                        color="0.8", alpha=0.25, linewidth=0)
+        done = r.done[upto] if r.done is not None else np.zeros(len(r.points), bool)
+        ax.scatter(*r.points[done].T, color="tab:green", s=8, depthshade=False)
+        ax.scatter(*r.points[~done].T, color="tab:red", s=8, depthshade=False)
+    path = r.position[: upto + 1]
+    colours = plt.cm.cool(np.linspace(0, 1, len(r.position)))[: upto + 1]
+    ax.scatter(*path.T, c=colours, s=3, depthshade=False)
+    ax.scatter(*path[-1], color="k", s=20)
+    if r.light is not None:
+        arrow = r.light[upto] * span * 0.8
+        ax.quiver(0, 0, 0, *arrow, color="orange", linewidth=2, arrow_length_ratio=0.1)
+    ax.set_xlim(-span, span)
+    ax.set_ylim(-span, span)
+    ax.set_zlim(-span, span)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+
+
+def episode_figure(r: EpisodeRecord, path: Path, title: str) -> Path:
+    fig = plt.figure(figsize=(14, 7.5))
+    ax3d = fig.add_subplot(1, 2, 1, projection="3d")
+    _scene(ax3d, r, len(r.position) - 1)
+    ax3d.set_title(f"{title}\nepisode {r.episode}: {r.outcome} (orange: light at the end)")
+    panels = [("inspected [%]", None if r.progress is None else r.progress[:, None] * 100),
+              ("position [m]", r.position), ("velocity [m/s]", r.velocity), ("action", r.actions)]
+    panels = [(label, data) for label, data in panels if data is not None]
+    for k, (label, data) in enumerate(panels):
+        ax = fig.add_subplot(len(panels), 2, 2 * k + 2)
+        for j in range(data.shape[1]):
+            ax.plot(r.time, data[:, j], lw=1, label=AXES[j] if data.shape[1] == 3 else None)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if data.shape[1] == 3:
+            ax.legend(loc="upper right", fontsize=7, ncol=3)
+    fig.axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def episode_animation(r: EpisodeRecord, folder: Path, stem: str, frames: int = 60) -> list[Path]:
+    """`stem.gif`, and `stem.mp4` where ffmpeg is installed."""
+    fig = plt.figure(figsize=(6, 6))
+    ax = fig.add_subplot(projection="3d")
+    picks = np.unique(np.linspace(0, len(r.position) - 1, min(frames, len(r.position))).round().astype(int))
+
+    def draw(k):
+        ax.clear()
+        _scene(ax, r, int(picks[k]))
+        ax.set_title(f"t = {r.time[picks[k]]:.0f}" + ("" if r.progress is None else
+                                                       f", inspected {100 * r.progress[picks[k]]:.0f} %"))
+
+    anim = animation.FuncAnimation(fig, draw, frames=len(picks))
+    written = [folder / f"{stem}.gif"]
+    anim.save(written[0], writer=animation.PillowWriter(fps=10), dpi=70)
+    if shutil.which("ffmpeg"):
+        written.append(folder / f"{stem}.mp4")
+        anim.save(written[1], writer=animation.FFMpegWriter(fps=10), dpi=100)
+    plt.close(fig)
+    return written
