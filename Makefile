@@ -9,6 +9,7 @@ setup: install
 	$(VENV)/bin/corl-inspect rollout experiments/inspection_binary.yaml --episodes 16
 	rm -rf runs/setup
 	$(VENV)/bin/corl-inspect train experiments/smoke.yaml --seeds 0 1 --output runs/setup
+	$(VENV)/bin/corl-inspect evaluate runs/setup/smoke --episodes 10
 
 install: $(STAMP)
 
