@@ -123,3 +123,9 @@ def test_exported_actor_gives_the_checkpoints_actions(evaluated):
         np.testing.assert_allclose(plain, reference, atol=1e-5)
         np.testing.assert_allclose(onnx, reference, atol=1e-5)
         assert plain.shape == (64, 3)
+
+
+def test_a_relative_run_folder_works(evaluated, monkeypatch):
+    run, _ = evaluated
+    monkeypatch.chdir(run.parent)
+    assert main(["evaluate", run.name, "--episodes", "2", "--bootstrap-reps", "100"]) == 0

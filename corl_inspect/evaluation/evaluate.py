@@ -33,7 +33,7 @@ def load_policy(checkpoint: Path):
     torch.set_num_threads(1)
     for name in ("ray.rllib", "ray._common.deprecation"):  # a deprecation notice on every load
         logging.getLogger(name).setLevel(logging.ERROR)
-    return deterministic_policy(RLModule.from_checkpoint(str(checkpoint / MODULE_PATH)))
+    return deterministic_policy(RLModule.from_checkpoint(str((checkpoint / MODULE_PATH).resolve())))
 
 
 def evaluation_overrides(experiment: Experiment, extra: Sequence[str]) -> list[str]:

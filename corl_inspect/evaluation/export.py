@@ -37,7 +37,7 @@ class PlainActor(nn.Module):
 def plain_actor(checkpoint: Path) -> PlainActor:
     from ray.rllib.core.rl_module.rl_module import RLModule
 
-    module = RLModule.from_checkpoint(str(checkpoint / MODULE_PATH))
+    module = RLModule.from_checkpoint(str((checkpoint / MODULE_PATH).resolve()))  # RLlib wants an absolute path
     try:
         encoder = module.encoder.actor_encoder.net.mlp
         head = module.pi.net.mlp
