@@ -136,3 +136,21 @@ def test_killed_run_resumes_from_its_checkpoints(tmp_path):
     # w falls by 0.002 per iteration (two blocks) to its floor, across the restart too
     expected = np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001)
     np.testing.assert_allclose(weights, expected, atol=1e-9)
+
+
+def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):
+    from corl_inspect.training.progress import prune_checkpoints
+
+    folders = []
+    for i in range(5):
+        f = tmp_path / f"checkpoint_{i:06d}"
+        f.mkdir()
+        folders.append(f)
+    now = time.time()
+    for i, f in enumerate(folders):  # checkpoints 0-2 are old, 3-4 brand new
+        age = 1000 - 100 * i if i < 3 else 1
+        os.utime(f, (now - age, now - age))
+    deleted = prune_checkpoints(tmp_path, keep=2)
+    # 0 and 1 have an old-enough newer checkpoint (1 and 2); 2's newer ones (3, 4) are too young
+    assert deleted == folders[:2] and all(f.exists() for f in folders[2:])
+    assert prune_checkpoints(tmp_path, keep=2, safe_age_s=0.0) == [folders[2]]

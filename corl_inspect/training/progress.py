@@ -18,6 +18,32 @@ from corl_inspect.run_info import write_run_info
 from corl_inspect.yaml_loader import apply_override
 
 PROGRESS_FILE = "progress.csv"
+SAFE_AGE_S = 120.0  # far longer than Tune's experiment snapshots can lag behind the checkpoints
+
+
+def prune_checkpoints(folder: Path, keep: int, safe_age_s: float = SAFE_AGE_S) -> list[Path]:
+    """Delete all but the newest `keep` checkpoints of a seed folder; returns what was deleted.
+
+    Tune's own pruning (`CheckpointConfig(num_to_keep)`) can delete the checkpoint that its last
+    saved experiment snapshot still names, so a run killed at that moment cannot resume. Here an
+    old checkpoint goes only once a newer one has existed for `safe_age_s` seconds, by when every
+    snapshot names a newer one. `safe_age_s=0` when the run has finished.
+    """
+    import shutil
+    import time
+
+    def index(p: Path) -> int:
+        digits = "".join(ch for ch in p.name if ch.isdigit())
+        return int(digits or 0)
+
+    found = sorted((p for p in folder.glob("checkpoint_*") if p.is_dir()), key=index)
+    now, deleted = time.time(), []
+    for k, old in enumerate(found[:-keep] if keep else found):
+        newer = found[k + 1:]
+        if any(now - p.stat().st_mtime >= safe_age_s for p in newer):
+            shutil.rmtree(old, ignore_errors=True)
+            deleted.append(old)
+    return deleted
 
 
 def columns(experiment: Experiment) -> list[str]:
@@ -59,6 +85,7 @@ def trial_folder(trial) -> Path:
 class RunRecorder(tune.Callback):
     def __init__(self, experiment: Experiment, printer: Callable[[str], None] = print) -> None:
         self.experiment = experiment
+        self.keep = experiment.training.keep_checkpoints
         self.names = columns(experiment)
         self.print = printer
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
@@ -98,7 +125,11 @@ class RunRecorder(tune.Callback):
                                             if k.startswith("eval/") and not k.startswith("eval/rate_") and line[k] != ""))
         return " | ".join(parts)
 
+    def on_checkpoint(self, iteration, trials, trial, checkpoint, **info) -> None:
+        prune_checkpoints(trial_folder(trial), self.keep)
+
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
+        prune_checkpoints(trial_folder(trial), self.keep, safe_age_s=0.0)
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial_folder(trial)}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:

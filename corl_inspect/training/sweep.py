@@ -103,8 +103,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         name=experiment.name,
         storage_path=str(folder.parent),
         stop={"env_steps_total": training.timesteps},
-        checkpoint_config=tune.CheckpointConfig(num_to_keep=training.keep_checkpoints,
-                                                checkpoint_frequency=training.checkpoint_every,
+        # no num_to_keep: Tune's pruning races its own snapshots (see progress.prune_checkpoints)
+        checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
         failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
         callbacks=[recorder, JsonLoggerCallback(), TBXLoggerCallback()],
