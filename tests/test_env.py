@@ -137,3 +137,10 @@ def test_non_finite_observation_names_the_glue():
     env = make_env(experiment, num_envs=2)
     with pytest.raises(FloatingPointError, match=r"'velocity' is NaN or inf in copies \[1\]"):
         env.reset(seed=0, options={"velocity": [[0, 0, 0], [0.1, 0, 0]]})  # 0.1e300 overflows float32
+
+
+def test_the_first_k_seeded_starts_do_not_depend_on_the_number_of_copies(binary):
+    _, many = make_env(binary, num_envs=50).reset(seed=5)
+    _, few = make_env(binary, num_envs=3).reset(seed=5)
+    np.testing.assert_array_equal(many["position"][:3], few["position"])
+    np.testing.assert_array_equal(many["sun_angle"][:3], few["sun_angle"])

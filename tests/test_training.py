@@ -87,12 +87,13 @@ def test_a_failing_seed_is_reported_and_the_other_finishes(ray_session, tmp_path
     bad, good = _seed_whose_first_start(True), _seed_whose_first_start(False)
     experiment = load_experiment(SMOKE, [
         f"training.seeds=[{bad}, {good}]", "plugins=[plugins.inspection, plugins.examples.fault_injection]",
+        "training.evaluation.every=0",  # the evaluation env has the fault too, with starts of its own
         "env.sensors.fault={plugin: fail_on_first_start, axis: 0, above: 40.0}",
     ])
     lines = []
     results = {r.seed: r for r in train(experiment, tmp_path, printer=lines.append)}
     assert results[bad].status == "ERROR" and "injected fault" in results[bad].error
-    assert results[good].status == "TERMINATED" and results[good].iterations == 2
+    assert results[good].status == "TERMINATED" and results[good].iterations == 2, results[good].error
     assert "1 of 2 seed(s) finished" in lines[-1] and "injected fault" in lines[-1]
 
 

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+DRAWS_PER_COPY = 7  # radius, azimuth, elevation, speed, azimuth, elevation, Sun angle
+
 
 def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndarray:
     """Unit vectors (E, 3) from azimuth in [0, 2 pi) and elevation in [-pi/2, pi/2] (rad)."""
@@ -10,9 +12,21 @@ def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndar
     return np.stack([ce * np.cos(azimuth), ce * np.sin(azimuth), np.sin(elevation)], axis=-1)
 
 
-def sample_vectors(rng: np.random.Generator, count: int, low: float, high: float) -> np.ndarray:
-    """(count, 3) vectors of magnitude ~ U[low, high], azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2]."""
-    magnitude = rng.uniform(low, high, size=count)
-    azimuth = rng.uniform(0.0, 2.0 * np.pi, size=count)
-    elevation = rng.uniform(-np.pi / 2.0, np.pi / 2.0, size=count)
-    return magnitude[:, None] * direction_from_angles(azimuth, elevation)
+def vectors_from_uniforms(u: np.ndarray, low: float, high: float) -> np.ndarray:
+    """(count, 3) vectors from (count, 3) uniforms in [0, 1): magnitude ~ U[low, high],
+    azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2]."""
+    magnitude = low + (high - low) * u[:, 0]
+    return magnitude[:, None] * direction_from_angles(2.0 * np.pi * u[:, 1], np.pi * (u[:, 2] - 0.5))
+
+
+def sample_initial_conditions(rng: np.random.Generator, count: int, radius, speed, sun_angle):
+    """Positions (count, 3) m, velocities (count, 3) m/s and Sun angles (count,) rad.
+
+    Each copy takes its own consecutive block of draws, so copy i starts the same whatever the
+    number of copies: the first k starts of a seeded batch are the starts of a batch of k.
+    """
+    u = rng.random((count, DRAWS_PER_COPY))
+    position = vectors_from_uniforms(u[:, 0:3], *radius)
+    velocity = vectors_from_uniforms(u[:, 3:6], *speed)
+    sun = sun_angle[0] + (sun_angle[1] - sun_angle[0]) * u[:, 6]
+    return position, velocity, sun

@@ -9,7 +9,7 @@ from pydantic import Field, model_validator
 
 from corl_inspect.plugin import BuildContext, Params, Simulator
 from plugins.inspection.cw_dynamics import cw_matrices, cw_step, zero_order_hold
-from plugins.inspection.initial_conditions import sample_vectors
+from plugins.inspection.initial_conditions import sample_initial_conditions
 from plugins.inspection.points import deserno_points
 from plugins.inspection.sun import sun_direction, wrap_angle
 
@@ -106,9 +106,7 @@ class CWInspectionSimulator(Simulator):
     def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
         count = int(mask.sum())
         init = self.params.initial
-        position = sample_vectors(rng, count, *init.radius)
-        velocity = sample_vectors(rng, count, *init.speed)
-        sun = rng.uniform(*init.sun_angle, size=count)
+        position, velocity, sun = sample_initial_conditions(rng, count, init.radius, init.speed, init.sun_angle)
         for key, value in (options or {}).items():
             if key not in RESET_OPTIONS:
                 raise ValueError(f"unknown reset option {key!r}; allowed: {', '.join(RESET_OPTIONS)}")
