@@ -27,3 +27,17 @@ test: install
 
 benchmark: install
 	taskset -c 0 $(PY) benchmarks/env_throughput.py
+
+# Train, evaluate and draw the quickstart preset, and copy the small result files that
+# docs/results.md shows into results/quickstart/ (about 10 minutes on 2 cores).
+.PHONY: quickstart-results
+quickstart-results: install
+	rm -rf runs/quickstart
+	$(VENV)/bin/corl-inspect train experiments/quickstart.yaml --output runs
+	$(VENV)/bin/corl-inspect evaluate runs/quickstart --episodes 100
+	$(VENV)/bin/corl-inspect report runs/quickstart --episodes 0 1
+	mkdir -p results/quickstart
+	cp runs/quickstart/eval/summary.md runs/quickstart/eval/summary.json runs/quickstart/eval/episodes.csv \
+	   runs/quickstart/report/eval_curves.png runs/quickstart/report/curricula.png \
+	   runs/quickstart/report/episode_seed0_start*.png runs/quickstart/report/episode_seed0_start0.gif results/quickstart/
+	for s in 0 1; do cp runs/quickstart/seed_$$s/progress.csv results/quickstart/progress_seed$$s.csv; done
