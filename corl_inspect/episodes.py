@@ -10,9 +10,6 @@ from typing import Any, Mapping
 
 import numpy as np
 
-REDUCTIONS = ("last", "sum", "mean", "max", "min")
-
-
 class EpisodeAccumulator:
     """Running return, length and metrics of each copy's current episode."""
 

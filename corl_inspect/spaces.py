@@ -5,10 +5,6 @@ import numpy as np
 from gymnasium import spaces
 
 
-def box(low, high, shape=(), dtype=np.float64) -> spaces.Box:
-    return spaces.Box(low=low, high=high, shape=shape, dtype=dtype)
-
-
 def concat_boxes(boxes: list[spaces.Box]) -> spaces.Box:
     """One flat float32 Box holding the given boxes side by side."""
     low = np.concatenate([np.ravel(b.low) for b in boxes]).astype(np.float32)

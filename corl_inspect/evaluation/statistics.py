@@ -24,9 +24,6 @@ class Estimate:
         lo, hi = sorted((self.low * factor, self.high * factor))
         return Estimate(self.value * factor, lo, hi)
 
-    def text(self, digits: int = 4) -> str:
-        return f"{self.value:.{digits}g} [{self.low:.{digits}g}, {self.high:.{digits}g}]"
-
 
 def iqm(scores: np.ndarray) -> float:
     """Mean of the middle 50 % of all scores (rliable's definition)."""
