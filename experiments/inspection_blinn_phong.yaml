@@ -5,11 +5,4 @@ extends: inspection_binary.yaml
 
 env:
   sensors:
-    camera:
-      plugin: inspection_camera
-      illumination:
-        model: blinn_phong
-        light: {ambient: [1.0, 1.0, 1.0], diffuse: [1.0, 1.0, 1.0], specular: [1.0, 1.0, 1.0]}
-        material: {ambient: [0.4, 0.4, 0.4], diffuse: [0.1, 0.1, 0.1], specular: [1.0, 1.0, 1.0], shininess: 100.0}
-        too_dark: 0.2
-        too_bright: 0.83
+    camera: !include parts/camera_blinn_phong.yaml

@@ -7,7 +7,13 @@ from corl_inspect.cli import main
 from corl_inspect.registry import Registry
 from tests.conftest import BINARY, EXPERIMENTS
 
-ALL = sorted(EXPERIMENTS.rglob("*.yaml"))
+PARTS = EXPERIMENTS / "parts"  # fragments that experiments include, not experiments themselves
+ALL = sorted(p for p in EXPERIMENTS.rglob("*.yaml") if PARTS not in p.parents)
+
+
+@pytest.mark.parametrize("part", sorted(PARTS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_fragment_is_included_by_an_experiment(part):
+    assert any(f"parts/{part.name}" in p.read_text() for p in ALL), f"{part.name} is included by no experiment"
 
 
 @pytest.mark.parametrize("path", ALL, ids=[p.name for p in ALL])
