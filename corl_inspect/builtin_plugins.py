@@ -9,7 +9,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import (
-    BuildContext, ComponentKey, Done, Glue, Params, Reward, Sensor, SignalRef, Signals, read_signal,
+    BuildContext, ReadsSource, ComponentKey, Done, Glue, Params, Reward, Sensor, SignalRef, Signals, read_signal,
 )
 
 
@@ -44,14 +44,11 @@ class ScaledParams(Params):
     )
 
 
-class Scaled(Glue):
+class Scaled(ReadsSource, Glue):
     """Observation slice `scale * signal`, flattened per copy."""
 
     name = "scaled"
     Params = ScaledParams
-
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
 
     def _factor(self, space: spaces.Box) -> np.ndarray:
         size = int(np.prod(space.shape))

@@ -64,6 +64,13 @@ class Plugin:
         return {}
 
 
+class ReadsSource:
+    """Mixin for a plugin whose parameters name the signal it reads as `source`."""
+
+    def inputs(self) -> dict[str, str]:
+        return {"source": self.params.source}
+
+
 class Simulator(Plugin):
     """Holds the state of all E copies as arrays and advances them together."""
 

@@ -31,6 +31,7 @@ class ExperimentPPO(PPO):
         super().setup(config)
         self.experiment = load_experiment(config.env_config["experiment"])
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
+        self._steps_before = 0  # env steps sampled before the current iteration
 
     @property
     def curriculum(self) -> CurriculumCallback:
@@ -41,7 +42,7 @@ class ExperimentPPO(PPO):
         result = super().step()
         elapsed = time.perf_counter() - start
         total = int(result.get("env_runners", {}).get("num_env_steps_sampled_lifetime", 0))
-        result["env_steps_per_s"] = (total - getattr(self, "_steps_before", 0)) / elapsed if elapsed > 0 else 0.0
+        result["env_steps_per_s"] = (total - self._steps_before) / elapsed if elapsed > 0 else 0.0
         self._steps_before = result["env_steps_total"] = total
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
@@ -61,7 +62,7 @@ class ExperimentPPO(PPO):
 
     def save_checkpoint(self, checkpoint_dir: str) -> None:
         super().save_checkpoint(checkpoint_dir)
-        state = {**self.curriculum.state(), "steps_before": getattr(self, "_steps_before", 0),
+        state = {**self.curriculum.state(), "steps_before": self._steps_before,
                  "iteration": self.iteration}
         (Path(checkpoint_dir) / CURRICULA_FILE).write_text(json.dumps(state, indent=1))
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, model_validator
 
-from corl_inspect.plugin import Params, Reward, SignalRef, Signals, read_signal
+from corl_inspect.plugin import ReadsSource, Params, Reward, SignalRef, Signals, read_signal
 
 
 class ProximityBandParams(Params):
@@ -23,15 +23,12 @@ class ProximityBandParams(Params):
         return self
 
 
-class ProximityBand(Reward):
+class ProximityBand(ReadsSource, Reward):  # ReadsSource: inputs() names `source`
     """`weight` on each step where low <= |position| <= high, else 0."""
 
     name = "proximity_band"
     Params = ProximityBandParams
     tunable = ("weight",)
-
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         distance = np.linalg.norm(read_signal(signals, self.params.source), axis=1)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from corl_inspect.plugin import BuildContext, ComponentKey, Done, Params, SignalRef, Signals, read_signal
+from corl_inspect.plugin import ReadsSource, BuildContext, ComponentKey, Done, Params, SignalRef, Signals, read_signal
 
 
 class CrashParams(Params):
@@ -12,7 +12,7 @@ class CrashParams(Params):
     buffer: float = Field(ge=0, description="margin b over the chief's radius, m")
 
 
-class Crash(Done):
+class Crash(ReadsSource, Done):
     """`|p_a| < r_c + b`: too close to the chief."""
 
     name = "crash"
@@ -23,9 +23,6 @@ class Crash(Done):
         super().__init__(params, context)
         self._chief_radius = context.simulator.chief_radius
 
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
-
     def check(self, signals: Signals) -> np.ndarray:
         return np.linalg.norm(read_signal(signals, self.params.source), axis=1) < self._chief_radius + self.params.buffer
 
@@ -35,15 +32,12 @@ class LostParams(Params):
     max_distance: float = Field(gt=0, description="distance from the chief's centre that ends the episode, m")
 
 
-class Lost(Done):
+class Lost(ReadsSource, Done):
     """`|p_a| > max_distance`: the deputy has left."""
 
     name = "lost"
     Params = LostParams
     tunable = ("max_distance",)
-
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
 
     def check(self, signals: Signals) -> np.ndarray:
         return np.linalg.norm(read_signal(signals, self.params.source), axis=1) > self.params.max_distance

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from corl_inspect.plugin import Params, Reward, SignalRef, Signals, read_signal
+from corl_inspect.plugin import ReadsSource, Params, Reward, SignalRef, Signals, read_signal
 
 
 class ObservedPointsParams(Params):
@@ -12,15 +12,12 @@ class ObservedPointsParams(Params):
     weight: float = Field(description="reward per newly inspected point")
 
 
-class ObservedPoints(Reward):
+class ObservedPoints(ReadsSource, Reward):
     """`weight * new points` (0.1 per point in the paper)."""
 
     name = "observed_points"
     Params = ObservedPointsParams
     tunable = ("weight",)
-
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         return self.params.weight * read_signal(signals, self.params.source)
@@ -31,15 +28,12 @@ class DeltaVParams(Params):
     weight: float = Field(ge=0, description="penalty w per m/s of delta-V (the curriculum drives it)")
 
 
-class DeltaVPenalty(Reward):
+class DeltaVPenalty(ReadsSource, Reward):
     """`-w * dV`, dV the step's delta-V in m/s."""
 
     name = "delta_v"
     Params = DeltaVParams
     tunable = ("weight",)
-
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         return -self.params.weight * read_signal(signals, self.params.source)
