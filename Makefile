@@ -28,16 +28,35 @@ test: install
 benchmark: install
 	taskset -c 0 $(PY) benchmarks/env_throughput.py
 
-# Train, evaluate and draw the quickstart preset, and copy the small result files that
-# docs/results.md shows into results/quickstart/ (about 10 minutes on 2 cores).
+# $(call results,EXPERIMENT,TRAIN_ARGS): train experiments/EXPERIMENT.yaml into runs/, evaluate it
+# (100 episodes per seed), draw it, and copy the small files docs/results.md shows into
+# results/EXPERIMENT/ (never checkpoints).
+define results
+	rm -rf runs/$(1)
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs $(2)
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
+	$(VENV)/bin/corl-inspect report runs/$(1) --episodes 0 1
+	rm -rf results/$(1) && mkdir -p results/$(1)
+	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv \
+	   runs/$(1)/report/*_curves.png runs/$(1)/report/curricula.png \
+	   runs/$(1)/report/episode_seed0_start*.png runs/$(1)/report/episode_seed0_start0.gif results/$(1)/
+	for d in runs/$(1)/seed_*; do cp $$d/progress.csv results/$(1)/progress_$${d##*/}.csv; done
+	cp runs/$(1)/seed_0/run_info.json results/$(1)/run_info_seed_0.json
+endef
+
+# The quickstart preset (about 10 minutes on 2 cores).
 .PHONY: quickstart-results
 quickstart-results: install
-	rm -rf runs/quickstart
-	$(VENV)/bin/corl-inspect train experiments/quickstart.yaml --output runs
-	$(VENV)/bin/corl-inspect evaluate runs/quickstart --episodes 100
-	$(VENV)/bin/corl-inspect report runs/quickstart --episodes 0 1
-	mkdir -p results/quickstart
-	cp runs/quickstart/eval/summary.md runs/quickstart/eval/summary.json runs/quickstart/eval/episodes.csv \
-	   runs/quickstart/report/eval_curves.png runs/quickstart/report/curricula.png \
-	   runs/quickstart/report/episode_seed0_start*.png runs/quickstart/report/episode_seed0_start0.gif results/quickstart/
-	for s in 0 1; do cp runs/quickstart/seed_$$s/progress.csv results/quickstart/progress_seed$$s.csv; done
+	$(call results,quickstart)
+
+# Everything docs/results.md shows. The paper's settings run PAPER_TIMESTEPS env steps per seed
+# (the paper's 10 M is days on 2 cores: `make reproduce PAPER_TIMESTEPS=10000000` for all of it).
+PAPER_TIMESTEPS ?= 300000
+.PHONY: reproduce
+reproduce: install
+	$(call results,quickstart)
+	$(call results,quickstart_blinn_phong)
+	$(call results,fast_binary)
+	$(call results,fast_blinn_phong)
+	$(call results,inspection_binary,--timesteps $(PAPER_TIMESTEPS) --seeds 0 1 2 3 4)
+	$(call results,inspection_blinn_phong,--timesteps $(PAPER_TIMESTEPS) --seeds 0 1 2 3 4)

@@ -26,6 +26,9 @@ class AlgorithmSpec(Strict):
     hidden: list[int] = Field(min_length=1, description="hidden layer sizes of actor and of critic")
     activation: Literal["tanh", "relu", "linear", "swish"]
     separate_critic: bool = Field(description="critic has its own network (not shared with the actor)")
+    initial_log_std: float | None = Field(
+        default=None, description="log of the policy's action std at the start (action units); none: RLlib's, about 0")
+    free_log_std: bool = Field(default=False, description="log-std is one learned number per axis, not a network output")
     num_env_runners: int = Field(ge=0, description="remote sampling workers (0: sample in the trial's process)")
     num_envs_per_env_runner: int = Field(gt=0, description="vector-env copies per runner")
     rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")

@@ -1,9 +1,12 @@
 """An experiment's `algorithm:` section as an RLlib `PPOConfig` (new API stack)."""
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
@@ -11,6 +14,7 @@ from corl_inspect.load import evaluation_experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
 from corl_inspect.training.curriculum_callback import CurriculumCallback
+from corl_inspect.training.ppo_module import PPOModule
 
 
 def env_config(experiment: Experiment, parameters: dict[str, float] | None = None) -> dict:
@@ -47,8 +51,9 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             kl_coeff=a.kl_coeff, kl_target=a.kl_target, entropy_coeff=a.entropy_coeff,
             train_batch_size_per_learner=a.train_batch_size, minibatch_size=a.minibatch_size, num_epochs=a.num_epochs,
         )
-        .rl_module(model_config=DefaultModelConfig(
-            fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic))
+        .rl_module(rl_module_spec=RLModuleSpec(module_class=PPOModule, model_config=dataclasses.asdict(DefaultModelConfig(
+            fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic,
+            free_log_std=a.free_log_std)) | {"initial_log_std": a.initial_log_std}))
         .callbacks([EpisodeMetrics, CurriculumCallback])
         .debugging(seed=seed, log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=1)
