@@ -44,19 +44,21 @@ define results
 	cp runs/$(1)/seed_0/run_info.json results/$(1)/run_info_seed_0.json
 endef
 
+# `make results-EXPERIMENT` for any file under experiments/; the paper's own settings run
+# PAPER_TIMESTEPS env steps per seed on 5 seeds (its 10 M x 10 seeds is days on 2 cores:
+# `make results-inspection_binary PAPER_TIMESTEPS=10000000 PAPER_SEEDS="0 1 2 3 4 5 6 7 8 9"`).
+PAPER_TIMESTEPS ?= 200000
+PAPER_SEEDS ?= 0 1 2 3 4
+TRAIN_ARGS_inspection_binary = --timesteps $(PAPER_TIMESTEPS) --seeds $(PAPER_SEEDS)
+TRAIN_ARGS_inspection_blinn_phong = $(TRAIN_ARGS_inspection_binary)
+results-%: install
+	$(call results,$*,$(TRAIN_ARGS_$*))
+
 # The quickstart preset (about 10 minutes on 2 cores).
 .PHONY: quickstart-results
-quickstart-results: install
-	$(call results,quickstart)
+quickstart-results: results-quickstart
 
-# Everything docs/results.md shows. The paper's settings run PAPER_TIMESTEPS env steps per seed
-# (the paper's 10 M is days on 2 cores: `make reproduce PAPER_TIMESTEPS=10000000` for all of it).
-PAPER_TIMESTEPS ?= 300000
+# Everything docs/results.md shows, in the order it shows it (about 3 hours on 2 cores).
+REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 .PHONY: reproduce
-reproduce: install
-	$(call results,quickstart)
-	$(call results,quickstart_blinn_phong)
-	$(call results,fast_binary)
-	$(call results,fast_blinn_phong)
-	$(call results,inspection_binary,--timesteps $(PAPER_TIMESTEPS) --seeds 0 1 2 3 4)
-	$(call results,inspection_blinn_phong,--timesteps $(PAPER_TIMESTEPS) --seeds 0 1 2 3 4)
+reproduce: $(addprefix results-,$(REPRODUCE))
