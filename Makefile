@@ -30,10 +30,11 @@ benchmark: install
 
 # $(call results,EXPERIMENT,TRAIN_ARGS): train experiments/EXPERIMENT.yaml into runs/, evaluate it
 # (100 episodes per seed), draw it, and copy the small files docs/results.md shows into
-# results/EXPERIMENT/ (never checkpoints).
+# results/EXPERIMENT/ (never checkpoints). TRAIN_ARGS is added to every train command, e.g.
+# TRAIN_ARGS="--address 127.0.0.1:6390" to queue several experiments' seeds on one Ray cluster.
 define results
 	rm -rf runs/$(1)
-	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs $(2)
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs $(2) $(TRAIN_ARGS)
 	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
 	$(VENV)/bin/corl-inspect report runs/$(1) --episodes 0 1
 	rm -rf results/$(1) && mkdir -p results/$(1)

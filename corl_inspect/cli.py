@@ -5,6 +5,7 @@
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
+    corl-inspect compare RUN_DIR [RUN_DIR ...] --output DIR [--reference FILE]
     corl-inspect export RUN_DIR [--checkpoint final|best|PATH]
 """
 from __future__ import annotations
@@ -77,6 +78,15 @@ def _report(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.evaluation.compare import compare_runs
+
+    compare_runs([Path(d) for d in args.run_dirs], Path(args.output), reference=args.reference)
+    return 0
+
+
 def _export(args) -> int:
     from pathlib import Path
 
@@ -123,6 +133,11 @@ def main(argv: list[str] | None = None) -> int:
     rp.add_argument("--episodes", type=int, nargs="+", default=[0], help="evaluation starts to draw (default 0)")
     rp.add_argument("--no-animation", action="store_true", help="skip the GIF (and MP4) animation")
     rp.set_defaults(run=_report)
+    cp = sub.add_parser("compare", help="several runs side by side: one table, overlaid IQM training curves")
+    cp.add_argument("run_dirs", nargs="+", help="run folders, RUNS/<experiment>")
+    cp.add_argument("--output", required=True, help="folder for compare.md and the figures")
+    cp.add_argument("--reference", help="YAML file of published rows: NAME: {METRIC: [iqm, low, high], note: TEXT}")
+    cp.set_defaults(run=_compare)
     ex = sub.add_parser("export", help="each seed's actor as TorchScript (actor.pt) and ONNX (actor.onnx)")
     ex.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
     ex.add_argument("--checkpoint", default="final", help="final (default), best, or a checkpoint folder")

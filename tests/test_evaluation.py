@@ -129,3 +129,39 @@ def test_a_relative_run_folder_works(evaluated, monkeypatch):
     run, _ = evaluated
     monkeypatch.chdir(run.parent)
     assert main(["evaluate", run.name, "--episodes", "2", "--bootstrap-reps", "100"]) == 0
+
+
+def test_compare_puts_runs_beside_reference_rows(evaluated, tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    from corl_inspect.evaluation.compare import compare_runs
+
+    run, summary = evaluated
+    other = tmp_path / "smoke_unevaluated"
+    shutil.copytree(run, other, ignore=shutil.ignore_patterns("eval"))
+    reference = tmp_path / "paper.yaml"
+    reference.write_text("paper: {seeds: 10, env_steps: 10000000, delta_v: [18.08, 17.8, 18.37]}\n")
+    text = compare_runs([run, other], tmp_path / "out", reference=reference, reps=200, printer=lambda line: None).read_text()
+    rows = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in text.splitlines() if line.startswith("| ")}
+    head = rows["run"]
+    dv = head.index("delta-V [m/s]")
+    assert rows["paper"][dv] == "18.08 [17.8, 18.37]" and "10,000,000" in rows["paper"][-1]
+    m = summary["metrics"]["delta_v"]
+    assert rows["smoke"][dv] == f"{m['iqm']:.4g} [{m['ci95'][0]:.4g}, {m['ci95'][1]:.4g}]"
+    assert rows["smoke"][head.index("seeds")] == "2" and rows["smoke_unevaluated"][1] == "not evaluated"
+    image = np.asarray(Image.open(tmp_path / "out" / "eval_curves.png").convert("L"), dtype=float)
+    assert image.std() > 5
+
+
+@pytest.mark.parametrize("text, key", [("paper: {delta_v: [18.08, 17.8]}\n", "paper.delta_v"),
+                                       ("paper: {seeds: -1}\n", "paper.seeds"), ("[1, 2]\n", None)])
+def test_compare_refuses_a_bad_reference_file(evaluated, tmp_path, text, key):
+    from corl_inspect.evaluation.compare import compare_runs
+
+    reference = tmp_path / "ref.yaml"
+    reference.write_text(text)
+    with pytest.raises(ExperimentError) as err:
+        compare_runs([evaluated[0]], tmp_path / "out", reference=reference, printer=lambda line: None)
+    assert str(reference) in str(err.value) and (key is None or key in str(err.value))
+    assert not (tmp_path / "out").exists()  # refused before anything is written

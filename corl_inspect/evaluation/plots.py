@@ -35,3 +35,28 @@ def plot_curves(curves: list[tuple[Curve, str, float]], path: Path, title: str, 
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_compared(panels: list[tuple[list[tuple[str, Curve]], str, float]], path: Path, title: str,
+                  columns: int = 2) -> Path:
+    """A grid of panels, one per metric: for each named run its IQM over seeds and 95 % band."""
+    rows = max(1, -(-len(panels) // columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(6 * columns, 3.6 * rows), squeeze=False)
+    for ax, (runs, label, scale) in zip(axes.flat, panels):
+        for i, (name, c) in enumerate(runs):
+            if len(c.steps):
+                ax.fill_between(c.steps, c.low * scale, c.high * scale, color=f"C{i}", alpha=0.2, lw=0)
+                ax.plot(c.steps, c.iqm * scale, color=f"C{i}", lw=2, label=f"{name} ({len(c.per_seed)} seeds)")
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=min(4, len(handles)))
+    fig.suptitle(f"{title}: IQM over seeds and 95 % CI")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,115 @@
+"""`compare`: several runs side by side, with published numbers as reference rows.
+
+One table (each run's final evaluation: IQM [95 % CI] per metric, outcome rates, seeds, env steps
+per seed) and one figure per curve source (each run's IQM over seeds and its 95 % band, one panel
+per metric), written as `compare.md` and `<source>_curves.png` in the output folder.
+
+A reference file (YAML) gives rows that were not run here, in the summaries' units:
+    binary ray (paper): {seeds: 10, env_steps: 10000000, inspected_fraction: [99.83, 99.74, 99.91], ...}
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+import yaml
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.evaluation.curves import Curve, curve, progress_of
+from corl_inspect.evaluation.evaluate import EVAL_DIR, label_of
+from corl_inspect.evaluation.plots import plot_compared
+from corl_inspect.evaluation.run_dir import seed_runs
+
+COUNTS = ("seeds", "env_steps")  # what a reference row may give besides its metrics
+SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
+
+
+def read_reference(path: Path) -> dict[str, dict]:
+    """Reference rows: name -> {metric: [iqm, low, high], seeds: N, env_steps: N}, checked."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ExperimentError(f"cannot read the reference file: {exc}", file=str(path)) from None
+    if not isinstance(data, dict):
+        raise ExperimentError("a reference file maps row names to metrics", file=str(path), given=type(data).__name__)
+    for name, row in data.items():
+        for key, value in (row or {}).items():
+            if key in COUNTS:
+                if not isinstance(value, int) or value < 1:
+                    raise ExperimentError("a positive whole number", file=str(path), key=f"{name}.{key}", given=value)
+                continue
+            ok = isinstance(value, list) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value)
+            if not ok:
+                raise ExperimentError("a metric is [iqm, low, high]", file=str(path), key=f"{name}.{key}",
+                                      given=value)
+    return data
+
+
+def run_row(run_dir: Path) -> dict:
+    """What the table shows of one run: its summary (or None), seeds and env steps per seed."""
+    seeds = seed_runs(run_dir)
+    progress = progress_of(seeds)
+    steps = [int(float(rows[-1]["env_steps"])) for rows in progress.values() if rows]
+    path = run_dir / EVAL_DIR / "summary.json"
+    summary = json.loads(path.read_text()) if path.is_file() else None
+    return {"name": run_dir.name, "seeds": len(seeds), "steps": steps, "summary": summary,
+            "experiment": seeds[0].experiment(), "progress": progress}
+
+
+def _cell(values) -> str:
+    iqm, low, high = values
+    return f"{iqm:.4g} [{low:.4g}, {high:.4g}]"
+
+
+def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels: dict[str, str]) -> list[str]:
+    outcomes = sorted({o for r in rows if r["summary"] for o in r["summary"]["outcome_rates"]})
+    head = ["run", *(labels[n] for n in names), *outcomes, "seeds", "env steps per seed"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, ref in reference.items():
+        cells = [_cell(ref[n]) if n in ref else "" for n in names]
+        counts = [f"{ref[k]:,}" if k in ref else "" for k in COUNTS]
+        lines.append("| " + " | ".join([name, *cells, *([""] * len(outcomes)), *counts]) + " |")
+    for r in rows:
+        s = r["summary"]
+        if s is None:
+            cells = ["not evaluated"] + [""] * (len(names) + len(outcomes) - 1)
+        else:
+            m = s["metrics"]
+            cells = [_cell([m[n]["iqm"], *m[n]["ci95"]]) if n in m else "" for n in names]
+            cells += [f"{100 * s['outcome_rates'].get(o, 0.0):.1f} %" for o in outcomes]
+        steps = f"{min(r['steps']):,}" if r["steps"] and min(r["steps"]) == max(r["steps"]) else \
+            (f"{min(r['steps']):,}-{max(r['steps']):,}" if r["steps"] else "0")
+        lines.append("| " + " | ".join([r["name"], *cells, str(r["seeds"]), steps]) + " |")
+    return lines
+
+
+def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None, reps: int = 1000,
+                 printer: Callable[[str], None] = print) -> Path:
+    run_dirs = [Path(d) for d in run_dirs]
+    names_seen = [d.name for d in run_dirs]
+    if len(set(names_seen)) != len(names_seen):
+        raise ExperimentError("two runs share a folder name; the table could not tell them apart",
+                              given=names_seen)
+    rows = [run_row(d) for d in run_dirs]
+    ref = read_reference(reference) if reference else {}
+    first = rows[0]["experiment"]
+    names = [*first.metrics, "return"]
+    labels = {n: label_of(first, n)[0] for n in names}
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# Comparison: {', '.join(names_seen)}", "",
+             "Final evaluation of each run (`corl-inspect evaluate`): IQM over seeds and episodes "
+             "[95 % stratified-bootstrap CI]; outcome rates over all episodes.", "",
+             *table(rows, ref, names, labels)]
+    for source, title in SOURCES.items():
+        panels: list[tuple[list[tuple[str, Curve]], str, float]] = []
+        for n in names:
+            label, scale = label_of(first, n)
+            panels.append(([(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows], label, scale))
+        if any(len(c.steps) for runs, _, _ in panels for _, c in runs):
+            path = plot_compared(panels, out / f"{source}_curves.png", title)
+            lines += ["", f"## {title}", "", f"![{title}]({path.name})"]
+    (out / "compare.md").write_text("\n".join(lines) + "\n")
+    printer(f"wrote {out / 'compare.md'}")
+    return out / "compare.md"
