@@ -61,5 +61,12 @@ quickstart-results: results-quickstart
 
 # Everything docs/results.md shows, in the order it shows it (about 3 hours on 2 cores).
 REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
-.PHONY: reproduce
+.PHONY: reproduce compare-results
 reproduce: $(addprefix results-,$(REPRODUCE))
+	$(MAKE) compare-results
+
+# One table and overlaid curves of every run above, beside the paper's rows (results/paper.yaml).
+compare-results: install
+	$(VENV)/bin/corl-inspect compare $(addprefix runs/,$(REPRODUCE)) --reference results/paper.yaml --output runs/compare
+	rm -rf results/compare && mkdir -p results/compare
+	cp runs/compare/compare.md runs/compare/*_curves.png results/compare/
