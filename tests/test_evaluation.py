@@ -137,7 +137,8 @@ def test_compare_puts_runs_beside_reference_rows(evaluated, tmp_path):
 
     from corl_inspect.evaluation.compare import compare_runs
 
-    run, summary = evaluated
+    run, _ = evaluated
+    summary = json.loads((run / "eval" / "summary.json").read_text())  # as it stands (other tests re-evaluate)
     other = tmp_path / "smoke_unevaluated"
     shutil.copytree(run, other, ignore=shutil.ignore_patterns("eval"))
     reference = tmp_path / "paper.yaml"
