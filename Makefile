@@ -48,7 +48,7 @@ endef
 # `make results-EXPERIMENT` for any file under experiments/; the paper's own settings run
 # PAPER_TIMESTEPS env steps per seed on 5 seeds (its 10 M x 10 seeds is days on 2 cores:
 # `make results-inspection_binary PAPER_TIMESTEPS=10000000 PAPER_SEEDS="0 1 2 3 4 5 6 7 8 9"`).
-PAPER_TIMESTEPS ?= 150000
+PAPER_TIMESTEPS ?= 100000
 PAPER_SEEDS ?= 0 1 2 3 4
 TRAIN_ARGS_inspection_binary = --timesteps $(PAPER_TIMESTEPS) --seeds $(PAPER_SEEDS)
 TRAIN_ARGS_inspection_blinn_phong = $(TRAIN_ARGS_inspection_binary)
