@@ -46,7 +46,7 @@ define results
 endef
 
 # `make results-EXPERIMENT` for any file under experiments/; the paper's own settings run
-# PAPER_TIMESTEPS env steps per seed on 5 seeds (its 10 M x 10 seeds is days on 2 cores:
+# PAPER_TIMESTEPS env steps per seed on 5 seeds (its 10 M x 10 seeds is about 28 hours on 2 cores:
 # `make results-inspection_binary PAPER_TIMESTEPS=10000000 PAPER_SEEDS="0 1 2 3 4 5 6 7 8 9"`).
 PAPER_TIMESTEPS ?= 100000
 PAPER_SEEDS ?= 0 1 2 3 4
@@ -65,8 +65,9 @@ REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong in
 reproduce: $(addprefix results-,$(REPRODUCE))
 	$(MAKE) compare-results
 
-# One table and overlaid curves of every run above, beside the paper's rows (results/paper.yaml).
+# One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
+COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 compare-results: install
-	$(VENV)/bin/corl-inspect compare $(addprefix runs/,$(REPRODUCE)) --reference results/paper.yaml --output runs/compare
+	$(VENV)/bin/corl-inspect compare $(addprefix runs/,$(COMPARE)) --reference results/paper.yaml --output runs/compare
 	rm -rf results/compare && mkdir -p results/compare
 	cp runs/compare/compare.md runs/compare/*_curves.png results/compare/
