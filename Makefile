@@ -59,7 +59,7 @@ results-%: install
 .PHONY: quickstart-results
 quickstart-results: results-quickstart
 
-# Everything docs/results.md shows, in the order it shows it (about 3 hours on 2 cores).
+# Everything docs/results.md shows but the single-seed ablations (about 2 hours on 2 cores).
 REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 .PHONY: reproduce compare-results
 reproduce: $(addprefix results-,$(REPRODUCE))
