@@ -62,6 +62,12 @@ def _cell(values) -> str:
     return f"{iqm:.4g} [{low:.4g}, {high:.4g}]"
 
 
+def _span(steps: list[int]) -> str:
+    """'N' when every seed ran N env steps, else 'LOW-HIGH'; '0' for none."""
+    low, high = (min(steps), max(steps)) if steps else (0, 0)
+    return f"{low:,}" if low == high else f"{low:,}-{high:,}"
+
+
 def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels: dict[str, str]) -> list[str]:
     outcomes = sorted({o for r in rows if r["summary"] for o in r["summary"]["outcome_rates"]})
     head = ["run", *(labels[n] for n in names), *outcomes, "seeds", "env steps per seed"]
@@ -78,9 +84,7 @@ def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels
             m = s["metrics"]
             cells = [_cell([m[n]["iqm"], *m[n]["ci95"]]) if n in m else "" for n in names]
             cells += [f"{100 * s['outcome_rates'].get(o, 0.0):.1f} %" for o in outcomes]
-        steps = f"{min(r['steps']):,}" if r["steps"] and min(r["steps"]) == max(r["steps"]) else \
-            (f"{min(r['steps']):,}-{max(r['steps']):,}" if r["steps"] else "0")
-        lines.append("| " + " | ".join([r["name"], *cells, str(r["seeds"]), steps]) + " |")
+        lines.append("| " + " | ".join([r["name"], *cells, str(r["seeds"]), _span(r["steps"])]) + " |")
     return lines
 
 
@@ -91,21 +95,21 @@ def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None,
     if len(set(names_seen)) != len(names_seen):
         raise ExperimentError("two runs share a folder name; the table could not tell them apart",
                               given=names_seen)
-    rows = [run_row(d) for d in run_dirs]
     ref = read_reference(reference) if reference else {}
+    rows = [run_row(d) for d in run_dirs]
     first = rows[0]["experiment"]
     names = [*first.metrics, "return"]
-    labels = {n: label_of(first, n)[0] for n in names}
+    labels = {n: label_of(first, n) for n in names}  # name -> (label, scale)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# Comparison: {', '.join(names_seen)}", "",
              "Final evaluation of each run (`corl-inspect evaluate`): IQM over seeds and episodes "
              "[95 % stratified-bootstrap CI]; outcome rates over all episodes.", "",
-             *table(rows, ref, names, labels)]
+             *table(rows, ref, names, {n: label for n, (label, _) in labels.items()})]
     for source, title in SOURCES.items():
         panels: list[tuple[list[tuple[str, Curve]], str, float]] = []
         for n in names:
-            label, scale = label_of(first, n)
+            label, scale = labels[n]
             panels.append(([(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows], label, scale))
         if any(len(c.steps) for runs, _, _ in panels for _, c in runs):
             path = plot_compared(panels, out / f"{source}_curves.png", title)
