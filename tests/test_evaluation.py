@@ -123,6 +123,9 @@ def test_exported_actor_gives_the_checkpoints_actions(evaluated):
         np.testing.assert_allclose(plain, reference, atol=1e-5)
         np.testing.assert_allclose(onnx, reference, atol=1e-5)
         assert plain.shape == (64, 3)
+        record = json.loads((folder / "actor.json").read_text())
+        assert record["actuators"] == seed_runs(run)[seed].experiment().to_plain()["env"]["actuators"]
+        assert record["actuators"]["thrusters"]["max_thrust"] == 1.0
 
 
 def test_a_relative_run_folder_works(evaluated, monkeypatch):

@@ -41,6 +41,17 @@ def test_delta_v_is_l1_thrust_over_mass_times_dt(binary):
     assert info["delta_v"] == pytest.approx(1.75 / 12.0 * 10.0)
 
 
+def test_thruster_deadband_fires_only_commands_at_or_above_it():
+    """Axes below the deadband give no force and cost no delta-V; the others pass unchanged."""
+    experiment = load_experiment(BINARY, ["env.actuators.thrusters.deadband=0.1"])
+    env = make_env(experiment, num_envs=2, seed=0)
+    env.reset(seed=0, options={"position": [60.0, 0, 0], "velocity": [0, 0, 0]})
+    _, _, _, _, info = env.step(np.array([[0.05, -0.1, 0.5], [-0.099, 2.0, 0.0]]))
+    np.testing.assert_allclose(info["delta_v"], np.array([0.6, 1.0]) / 12.0 * 10.0)
+    with pytest.raises(ExperimentError, match="less than 1"):
+        load_experiment(BINARY, ["env.actuators.thrusters.deadband=1.0"])
+
+
 def test_delta_v_weight_set_at_run_time_on_all_copies(binary):
     env = make_env(binary, num_envs=4, seed=0)
     env.reset(seed=0)

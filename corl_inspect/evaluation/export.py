@@ -2,7 +2,9 @@
 
 The exported actor maps observations (batch, obs_dim) float32 to the deterministic action
 (batch, act_dim): the mean of the policy's Gaussian, exactly what evaluation applies. The
-environment then clips each axis to [-1, 1] and scales it by the thrusters' `max_thrust`.
+environment's actuators then turn it into commands (for the inspection thrusters: clip each axis
+to [-1, 1], zero it below `deadband`, scale by `max_thrust`); `actor.json` copies the experiment's
+`env.actuators` block, so the exported files say how their output is meant to be applied.
 """
 from __future__ import annotations
 
@@ -75,7 +77,8 @@ def export_run(run_dir: Path, checkpoint: str = "final", printer: Callable[[str]
         check = agreement(out, chosen[s.seed], obs_dim)
         (out / "actor.json").write_text(json.dumps({
             "seed": s.seed, "checkpoint": str(chosen[s.seed].relative_to(run_dir)), "obs_dim": obs_dim,
-            "act_dim": actor.act_dim, "output": "deterministic action (Gaussian mean); the env clips to [-1, 1]",
+            "act_dim": actor.act_dim, "output": "deterministic action (Gaussian mean), before the actuators below",
+            "actuators": s.experiment().to_plain()["env"]["actuators"],
             "max_abs_difference_to_checkpoint": check}, indent=1))
         printer(f"seed {s.seed}: {out / 'actor.pt'} and {out / 'actor.onnx'} "
                 f"(largest difference to the checkpoint's actions on 1000 observations: {max(check.values()):.2e})")

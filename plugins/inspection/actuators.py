@@ -10,10 +10,15 @@ from corl_inspect.plugin import Actuator, Params
 
 class ThrustersParams(Params):
     max_thrust: float = Field(gt=0, description="largest force per axis, N")
+    deadband: float = Field(0.0, ge=0, lt=1, description=(
+        "the smallest command that fires, as a fraction of max_thrust: an axis whose |action| is "
+        "below it gets no force. 0 (the paper) fires every command. Every force it lets through is "
+        "one the paper's thrusters give, so it is part of the controller, not a change of the plant"))
 
 
 class Thrusters(Actuator):
-    """Action in [-1, 1]^3 -> force `[Fx, Fy, Fz]` = clip(action, -1, 1) * max_thrust (N)."""
+    """Action in [-1, 1]^3 -> force `[Fx, Fy, Fz]` = clip(action, -1, 1) * max_thrust (N),
+    zero on an axis whose |action| is below `deadband`."""
 
     name = "thrusters"
     Params = ThrustersParams
@@ -26,4 +31,6 @@ class Thrusters(Actuator):
         return {"force": spaces.Box(-u, u, (3,), np.float64)}
 
     def act(self, actions: np.ndarray) -> dict[str, np.ndarray]:
-        return {"force": np.clip(actions, -1.0, 1.0) * self.params.max_thrust}
+        command = np.clip(actions, -1.0, 1.0)
+        fired = np.abs(command) >= self.params.deadband
+        return {"force": np.where(fired, command, 0.0) * self.params.max_thrust}
