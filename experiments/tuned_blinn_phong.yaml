@@ -6,3 +6,6 @@ extends: tuned_binary.yaml
 env:
   sensors:
     camera: !include parts/camera_blinn_phong.yaml
+
+training:
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]   # the paper's ten (tuned_binary runs five)

@@ -52,6 +52,26 @@ def test_thruster_deadband_fires_only_commands_at_or_above_it():
         load_experiment(BINARY, ["env.actuators.thrusters.deadband=1.0"])
 
 
+def test_deadband_is_the_controllers_output_stage_on_the_papers_thrusters(binary):
+    """A policy in an env with a deadband flies exactly as the same policy followed by the
+    deadband in the paper's env (no deadband): the plant is unchanged."""
+    with_deadband = make_env(load_experiment(BINARY, ["env.actuators.thrusters.deadband=0.2"]), num_envs=8, seed=3)
+    paper = make_env(binary, num_envs=8, seed=3)
+    policy = lambda obs: np.tanh(obs[:, 3:6] * 3.0 - obs[:, 0:3])  # noqa: E731  any state feedback
+    obs_a, _ = with_deadband.reset(seed=3)
+    obs_b, _ = paper.reset(seed=3)
+    cut = 0
+    for _ in range(200):
+        a = policy(obs_a)
+        cut += int((np.abs(a) < 0.2).sum())
+        obs_a, r_a, done_a, _, _ = with_deadband.step(a)
+        obs_b, r_b, done_b, _, _ = paper.step(np.where(np.abs(a) < 0.2, 0.0, a))
+        np.testing.assert_array_equal(obs_a, obs_b)
+        np.testing.assert_array_equal(r_a, r_b)
+        np.testing.assert_array_equal(done_a, done_b)
+    assert cut > 100  # the deadband did cut commands
+
+
 def test_delta_v_weight_set_at_run_time_on_all_copies(binary):
     env = make_env(binary, num_envs=4, seed=0)
     env.reset(seed=0)
