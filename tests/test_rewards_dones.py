@@ -173,3 +173,10 @@ def test_first_episodes_are_the_same_starts_every_call(binary):
     a = first_episodes(binary, 4, seed=9, policy=zero)
     b = first_episodes(binary, 4, seed=9, policy=zero)
     assert a == b and [r["copy"] for r in a] == [0, 1, 2, 3]
+
+
+def test_action_magnitude_shares_split_the_l1_sum_by_command_size():
+    from scripts.action_magnitudes import shares
+
+    actions = np.array([[0.005, -0.02, 0.5], [1.0, -0.0, 0.075]])
+    np.testing.assert_allclose(shares(actions), np.array([0.005, 0.02, 0.075, 0.0, 1.5]) / 1.6)
