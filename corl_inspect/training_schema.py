@@ -8,6 +8,23 @@ from pydantic import Field, model_validator
 from corl_inspect.strict_model import Strict
 
 
+class LogStdSchedule(Strict):
+    """A cap on the policy's log-std (action units): `start` until `start_steps` env steps, then
+    linear to `end` at `end_steps`, held after. Sampling then explores less and less, so that the
+    trained policy's behaviour is its deterministic (mean) behaviour, which evaluation applies."""
+
+    start: float = Field(description="cap before start_steps (log of an std, action units)")
+    end: float = Field(description="cap from end_steps on")
+    start_steps: int = Field(ge=0, description="env steps at which the cap starts to fall")
+    end_steps: int = Field(gt=0, description="env steps at which it reaches `end`")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.start_steps >= self.end_steps:
+            raise ValueError(f"start_steps ({self.start_steps}) must be below end_steps ({self.end_steps})")
+        return self
+
+
 class AlgorithmSpec(Strict):
     """PPO settings. `rllib` passes anything else through to the PPOConfig method of that
     name, e.g. `rllib: {training: {grad_clip: 0.5}}`, where RLlib itself checks it."""
@@ -29,6 +46,8 @@ class AlgorithmSpec(Strict):
     initial_log_std: float | None = Field(
         default=None, description="log of the policy's action std at the start (action units); none: RLlib's, about 0")
     free_log_std: bool = Field(default=False, description="log-std is one learned number per axis, not a network output")
+    max_log_std: LogStdSchedule | None = Field(
+        default=None, description="the largest log-std the policy may use, lowered over training; none: no cap")
     num_env_runners: int = Field(ge=0, description="remote sampling workers (0: sample in the trial's process)")
     num_envs_per_env_runner: int = Field(gt=0, description="vector-env copies per runner")
     rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")

@@ -36,3 +36,28 @@ def test_without_initial_log_std_rllib_start_is_kept():
     with torch.no_grad():
         log_std = module.forward_exploration({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS][:, 3:]
     assert log_std.std() > 0 and log_std.abs().max() < 1  # a network output near 0, not a constant
+
+
+def test_log_std_cap_bounds_the_noise_in_every_forward_and_leaves_the_mean():
+    module = _module("algorithm.initial_log_std=-1.0")
+    obs = torch.as_tensor(np.random.default_rng(2).normal(size=(32, 11)), dtype=torch.float32)
+    with torch.no_grad():
+        before = module.forward_train({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+        module.log_std_cap.fill_(-3.0)
+        for forward in (module.forward_train, module.forward_exploration, module.forward_inference):
+            after = forward({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+            np.testing.assert_array_equal(after[:, :3], before[:, :3])
+            np.testing.assert_allclose(after[:, 3:], -3.0)
+        module.log_std_cap.fill_(0.0)  # a cap above the noise changes nothing
+        np.testing.assert_array_equal(module.forward_train({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS], before)
+    assert "log_std_cap" in module.get_state()  # travels with the weights to env runners and checkpoints
+
+
+def test_log_std_cap_schedule_is_flat_then_linear_then_flat():
+    from corl_inspect.training.ppo_module import log_std_cap_at
+
+    cap = lambda steps: log_std_cap_at(steps, start=-1.0, end=-5.0, start_steps=1000, end_steps=3000)  # noqa: E731
+    assert [cap(0), cap(1000), cap(2000), cap(3000), cap(10_000)] == [-1.0, -1.0, -3.0, -5.0, -5.0]
+    with pytest.raises(Exception, match="must be below end_steps"):
+        load_experiment(["experiments/smoke.yaml"], overrides=[
+            "algorithm.max_log_std={start: -1, end: -2, start_steps: 10, end_steps: 10}"])

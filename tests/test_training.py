@@ -72,6 +72,29 @@ def test_curriculum_value_reaches_the_envs_of_every_runner(ray_session):
         algo.stop()
 
 
+def test_log_std_cap_schedule_reaches_the_learner_and_every_runner(ray_session):
+    from ray.rllib.core import DEFAULT_MODULE_ID
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+    from corl_inspect.training.ppo_module import log_std_cap_at
+
+    experiment = load_experiment(SMOKE, ["algorithm.num_env_runners=1",
+                                         "algorithm.max_log_std={start: 0.0, end: -4.0, start_steps: 0, end_steps: 960}"])
+    algo = ExperimentPPO(config=ppo_config(experiment, seed=3))
+    try:
+        results = [algo.train() for _ in range(3)]
+        steps_before_last = results[1]["env_steps_total"]
+        expected = log_std_cap_at(steps_before_last, 0.0, -4.0, 0, 960)
+        assert -4.0 < expected < 0.0 and results[2]["log_std_cap"] == pytest.approx(expected)
+        learner = [r.get() for r in algo.learner_group.foreach_learner(
+            lambda l: float(l.module[DEFAULT_MODULE_ID].log_std_cap))]
+        remote = algo.env_runner_group.foreach_env_runner(lambda r: float(r.module.log_std_cap), local_env_runner=False)
+        assert learner == [pytest.approx(expected)] and remote == [pytest.approx(expected)]
+    finally:
+        algo.stop()
+
+
 def _seed_whose_first_start(beyond: bool, x: float = 40.0):
     """A seed whose first reset puts some copy at position x > `x` m (or none)."""
     for seed in range(100):

@@ -3,7 +3,9 @@
 The curricula run as an RLlib callback (`curriculum_callback.CurriculumCallback`); this class
 adds what callbacks cannot: the callback's state in every checkpoint (`curricula.json`) and its
 restoration, the env-step count and speed of each iteration, and the in-training evaluation of
-the deterministic policy on fixed, seeded starts.
+the deterministic policy on fixed, seeded starts, and the schedule of `algorithm.max_log_std`
+(the cap on the policy's noise, set on the learner's and every env runner's module before each
+iteration samples).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from corl_inspect.rollout import first_episodes
 from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 from corl_inspect.training.policy import deterministic_policy
+from corl_inspect.training.ppo_module import log_std_cap_at
 
 CURRICULA_FILE = "curricula.json"
 
@@ -39,15 +42,35 @@ class ExperimentPPO(PPO):
 
     def step(self) -> dict:
         start = time.perf_counter()
+        cap = self.apply_log_std_cap()
         result = super().step()
         elapsed = time.perf_counter() - start
         total = int(result.get("env_runners", {}).get("num_env_steps_sampled_lifetime", 0))
         result["env_steps_per_s"] = (total - self._steps_before) / elapsed if elapsed > 0 else 0.0
         self._steps_before = result["env_steps_total"] = total
+        if cap is not None:
+            result["log_std_cap"] = cap
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()
         return result
+
+    def apply_log_std_cap(self) -> float | None:
+        """Set the cap that the schedule gives at the env steps sampled so far on every copy of
+        the module (the learner's and each env runner's); None without a schedule."""
+        schedule = self.experiment.algorithm.max_log_std if self.experiment.algorithm else None
+        if schedule is None:
+            return None
+        cap = log_std_cap_at(self._steps_before, schedule.start, schedule.end, schedule.start_steps, schedule.end_steps)
+
+        def set_cap(module):
+            for sub in module.values() if hasattr(module, "values") else [module]:
+                if hasattr(sub, "log_std_cap"):
+                    sub.log_std_cap.fill_(cap)
+
+        self.learner_group.foreach_learner(lambda learner: set_cap(learner.module))
+        self.env_runner_group.foreach_env_runner(lambda runner: set_cap(runner.module))
+        return cap
 
     def evaluate_policy(self) -> dict:
         """Means over the evaluation episodes (fixed seeded starts, deterministic policy)."""

@@ -50,7 +50,8 @@ def columns(experiment: Experiment) -> list[str]:
     episode = ["return", "length", *experiment.metrics]
     outcomes = [c.key for c in experiment.section("dones")]
     curricula = list(experiment.training.curricula) if experiment.training else []
-    return (["iteration", "env_steps", "wall_s", "env_steps_per_s"] + [f"curriculum/{c}" for c in curricula]
+    schedules = ["schedule/log_std_cap"] if experiment.algorithm and experiment.algorithm.max_log_std else []
+    return (["iteration", "env_steps", "wall_s", "env_steps_per_s"] + [f"curriculum/{c}" for c in curricula] + schedules
             + [f"train/{k}" for k in episode] + [f"train/rate_{o}" for o in outcomes]
             + [f"eval/{k}" for k in episode] + [f"eval/rate_{o}" for o in outcomes])
 
@@ -59,6 +60,7 @@ def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
     runners = result.get("env_runners", {})
     sources = {
         "curriculum/": result.get("curricula", {}),
+        "schedule/": {"log_std_cap": result.get("log_std_cap")},
         "train/rate_": runners.get("outcome", {}),
         "train/": runners.get("episode", {}),
         "eval/": result.get("inspection_eval", {}),
