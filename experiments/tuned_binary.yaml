@@ -7,19 +7,14 @@
 #     no longer spends a million steps shrinking it;
 #   - the delta-V curriculum four times faster (0.0002 per 1500 steps: w reaches 0.1 after about
 #     a million steps instead of three);
-#   - throughput-minded PPO: 16 vector-env copies, batch 4000, minibatch 500, 10 epochs, lr 3e-4;
-#   - a thruster deadband of 0.05 (commands below 5 % of full thrust fire nothing): without it about
-#     40 % of the evaluation delta-V was spent in commands below 0.03 N, the Gaussian policy's
-#     mean never being exactly zero. Every force it lets through is one the paper's thrusters give.
+#   - throughput-minded PPO: 16 vector-env copies, batch 4000, minibatch 500, 10 epochs, lr 3e-4.
 name: tuned_binary
-description: inspection_binary with a lost penalty, a smaller starting policy noise, a faster curriculum, faster PPO settings and a thruster deadband.
+description: inspection_binary with a lost penalty, a smaller starting policy noise, a faster curriculum and faster PPO settings.
 extends: inspection_binary.yaml
 
 env:
   rewards:
     lost: {plugin: done_reward, done: lost, value: -1.0}
-  actuators:
-    thrusters: {deadband: 0.05}   # fraction of max_thrust
 
 algorithm:
   lr: 3.0e-4

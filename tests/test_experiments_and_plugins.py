@@ -26,7 +26,7 @@ def test_every_experiment_file_loads_and_steps(path):
     assert load_experiment(path).to_yaml() == experiment.to_yaml()
 
 
-def test_reproduce_names_only_existing_experiments_and_the_tuned_pair_differs_only_in_light():
+def test_reproduce_names_only_existing_experiments_and_the_tuned_pair_differs_as_documented():
     makefile = (EXPERIMENTS.parent / "Makefile").read_text()
     names = next(line for line in makefile.splitlines() if line.startswith("REPRODUCE :=")).split(":=")[1].split()
     assert names and all((EXPERIMENTS / f"{n}.yaml").is_file() for n in names), names
@@ -34,7 +34,11 @@ def test_reproduce_names_only_existing_experiments_and_the_tuned_pair_differs_on
     strip = lambda e: {k: v for k, v in e.to_plain().items() if k not in ("name", "description", "env")}  # noqa: E731
     a, b = strip(binary), strip(blinn_phong)
     assert a["training"].pop("seeds") == list(range(5)) and b["training"].pop("seeds") == list(range(10))
-    assert a == b
+    assert a == b  # the same PPO, curriculum and budget
+    env_a, env_b = binary.to_plain()["env"], blinn_phong.to_plain()["env"]
+    assert env_b["actuators"]["thrusters"].pop("deadband") == 0.05 and "deadband" not in env_a["actuators"]["thrusters"]
+    env_a["sensors"].pop("camera"), env_b["sensors"].pop("camera")
+    assert env_a == env_b  # otherwise only the camera differs
     assert binary.training.timesteps <= 2_000_000  # the budget
 
 
