@@ -48,3 +48,20 @@ def test_state_round_trip():
     again = ParameterCurriculum.from_dict(SPEC, c.to_dict())
     assert again.to_dict() == c.to_dict()
     assert again.update(1000, 1.9, 2) == c.update(1000, 1.9, 2)
+
+
+def test_an_iteration_without_finished_episodes_counts_none():
+    """RLlib reports summed keys with no values as NaN (or leaves them out): 0 episodes, and the
+    curriculum goes on from there instead of the trial failing."""
+    import math
+
+    from corl_inspect.training.curriculum_callback import episode_sum_and_count
+
+    nan = {"curriculum_sums": {"w": math.nan}, "curriculum_counts": {"w": math.nan}}
+    assert episode_sum_and_count(nan, "w") == (0.0, 0)
+    assert episode_sum_and_count({}, "w") == (0.0, 0)
+    assert episode_sum_and_count({"curriculum_sums": {"w": 2.5}, "curriculum_counts": {"w": 3.0}}, "w") == (2.5, 3)
+    curriculum = ParameterCurriculum(SPEC, 0.002)
+    curriculum.update(1000, *episode_sum_and_count(nan, "w"))
+    curriculum.update(600, 1.9, 2)  # the block completes with the later episodes
+    assert curriculum.value == pytest.approx(0.00205)

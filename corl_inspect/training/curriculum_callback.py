@@ -7,6 +7,8 @@ in the result under `curricula`. Its state goes into every checkpoint through `E
 """
 from __future__ import annotations
 
+import math
+
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
 from corl_inspect.load import load_experiment
@@ -43,8 +45,7 @@ class CurriculumCallback(RLlibCallback):
         total = int(runners.get("num_env_steps_sampled_lifetime", 0))
         steps, self.steps_seen = total - self.steps_seen, total
         for name, curriculum in self.curricula.items():
-            curriculum.update(steps, runners.get("curriculum_sums", {}).get(name, 0.0),
-                              int(runners.get("curriculum_counts", {}).get(name, 0)))
+            curriculum.update(steps, *episode_sum_and_count(runners, name))
         self.push(algorithm)
         result["curricula"] = {name: c.value for name, c in self.curricula.items()}
 
@@ -57,3 +58,16 @@ class CurriculumCallback(RLlibCallback):
             if name in self.curricula:
                 self.curricula[name] = ParameterCurriculum.from_dict(self.curricula[name].spec, data)
         self.push(algorithm)
+
+
+def episode_sum_and_count(runners: dict, name: str) -> tuple[float, int]:
+    """The sum and count of curriculum `name`'s metric over the episodes an iteration finished.
+
+    An iteration in which no episode ended has none of them, or (RLlib reports a summed key with
+    no values in the window as NaN) NaN: both mean 0 episodes.
+    """
+    total = float(runners.get("curriculum_sums", {}).get(name, 0.0))
+    count = float(runners.get("curriculum_counts", {}).get(name, 0.0))
+    if math.isnan(count) or math.isnan(total) or count <= 0:
+        return 0.0, 0
+    return total, int(count)
