@@ -55,11 +55,11 @@ TRAIN_ARGS_inspection_blinn_phong = $(TRAIN_ARGS_inspection_binary)
 results-%: install
 	$(call results,$*,$(TRAIN_ARGS_$*))
 
-# The quickstart preset (about 10 minutes on 2 cores).
+# The quickstart preset (about 6 minutes of training on 2 cores, both seeds at once).
 .PHONY: quickstart-results
 quickstart-results: results-quickstart
 
-# Everything docs/results.md shows but the single-seed ablations (about 2 hours on 2 cores).
+# Everything docs/results.md shows but the ablations (about 2.5 hours on 2 cores, run one after another).
 REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 .PHONY: reproduce compare-results
 reproduce: $(addprefix results-,$(REPRODUCE))
