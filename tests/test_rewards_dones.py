@@ -52,6 +52,17 @@ def test_thruster_deadband_fires_only_commands_at_or_above_it():
         load_experiment(BINARY, ["env.actuators.thrusters.deadband=1.0"])
 
 
+def test_ramp_deadband_grows_from_zero_at_the_edge_to_full_thrust():
+    experiment = load_experiment(BINARY, ["env.actuators.thrusters.deadband=0.2",
+                                          "env.actuators.thrusters.deadband_shape=ramp"])
+    env = make_env(experiment, num_envs=1, seed=0)
+    env.reset(seed=0, options={"position": [60.0, 0, 0], "velocity": [0, 0, 0]})
+    _, _, _, _, info = env.step(np.array([[0.1, -0.6, 1.0]]))  # |force| = 0, 0.5, 1 N
+    np.testing.assert_allclose(info["delta_v"], np.array([1.5]) / 12.0 * 10.0)
+    with pytest.raises(ExperimentError, match="step"):
+        load_experiment(BINARY, ["env.actuators.thrusters.deadband_shape=smooth"])
+
+
 def test_deadband_is_the_controllers_output_stage_on_the_papers_thrusters(binary):
     """A policy in an env with a deadband flies exactly as the same policy followed by the
     deadband in the paper's env (no deadband): the plant is unchanged."""

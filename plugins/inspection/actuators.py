@@ -1,6 +1,8 @@
 """Thrusters: six thrusters, two per axis, collapsed into one signed force per axis."""
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from gymnasium import spaces
 from pydantic import Field
@@ -14,11 +16,16 @@ class ThrustersParams(Params):
         "the smallest command that fires, as a fraction of max_thrust: an axis whose |action| is "
         "below it gets no force. 0 (the paper) fires every command. Every force it lets through is "
         "one the paper's thrusters give, so it is part of the controller, not a change of the plant"))
+    deadband_shape: Literal["step", "ramp"] = Field("step", description=(
+        "step: a command at or above the deadband passes unchanged (the force jumps from 0 to "
+        "deadband * max_thrust); ramp: the force grows from 0 at the band's edge, "
+        "(|action| - deadband) / (1 - deadband) * max_thrust, full thrust still at |action| = 1"))
 
 
 class Thrusters(Actuator):
     """Action in [-1, 1]^3 -> force `[Fx, Fy, Fz]` = clip(action, -1, 1) * max_thrust (N),
-    zero on an axis whose |action| is below `deadband`."""
+    zero on an axis whose |action| is below `deadband` (and, with the ramp shape, growing from
+    zero at its edge)."""
 
     name = "thrusters"
     Params = ThrustersParams
@@ -32,5 +39,9 @@ class Thrusters(Actuator):
 
     def act(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         command = np.clip(actions, -1.0, 1.0)
-        fired = np.abs(command) >= self.params.deadband
-        return {"force": np.where(fired, command, 0.0) * self.params.max_thrust}
+        band = self.params.deadband
+        if self.params.deadband_shape == "ramp":
+            command = np.sign(command) * np.maximum(np.abs(command) - band, 0.0) / (1.0 - band)
+        else:
+            command = np.where(np.abs(command) >= band, command, 0.0)
+        return {"force": command * self.params.max_thrust}
