@@ -24,6 +24,11 @@ class LogStdSchedule(Strict):
             raise ValueError(f"start_steps ({self.start_steps}) must be below end_steps ({self.end_steps})")
         return self
 
+    def cap_at(self, env_steps: int) -> float:
+        """The cap after `env_steps` sampled env steps."""
+        fraction = min(max((env_steps - self.start_steps) / (self.end_steps - self.start_steps), 0.0), 1.0)
+        return self.start + fraction * (self.end - self.start)
+
 
 class AlgorithmSpec(Strict):
     """PPO settings. `rllib` passes anything else through to the PPOConfig method of that

@@ -5,7 +5,8 @@ delta-V) spent in commands of each size, per seed, on the evaluation's starts.
 
 Actions are the deterministic policy's, clipped to [-1, 1] (fractions of full thrust) before the
 env's actuators; a command the thrusters' deadband cuts is counted at the size it was asked, and
-the last column says how much of the asked sum the deadband let through (what was spent).
+the last column says how much of the asked sum lies outside the deadband and so reaches the
+thrusters (with the step shape, exactly what is spent).
 """
 from __future__ import annotations
 

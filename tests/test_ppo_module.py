@@ -54,9 +54,9 @@ def test_log_std_cap_bounds_the_noise_in_every_forward_and_leaves_the_mean():
 
 
 def test_log_std_cap_schedule_is_flat_then_linear_then_flat():
-    from corl_inspect.training.ppo_module import log_std_cap_at
+    from corl_inspect.training_schema import LogStdSchedule
 
-    cap = lambda steps: log_std_cap_at(steps, start=-1.0, end=-5.0, start_steps=1000, end_steps=3000)  # noqa: E731
+    cap = LogStdSchedule(start=-1.0, end=-5.0, start_steps=1000, end_steps=3000).cap_at
     assert [cap(0), cap(1000), cap(2000), cap(3000), cap(10_000)] == [-1.0, -1.0, -3.0, -5.0, -5.0]
     with pytest.raises(Exception, match="must be below end_steps"):
         load_experiment(["experiments/smoke.yaml"], overrides=[

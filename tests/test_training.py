@@ -77,7 +77,6 @@ def test_log_std_cap_schedule_reaches_the_learner_and_every_runner(ray_session):
 
     from corl_inspect.training.algorithm import ExperimentPPO
     from corl_inspect.training.ppo_config import ppo_config
-    from corl_inspect.training.ppo_module import log_std_cap_at
 
     experiment = load_experiment(SMOKE, ["algorithm.num_env_runners=1",
                                          "algorithm.max_log_std={start: 0.0, end: -4.0, start_steps: 0, end_steps: 960}"])
@@ -85,7 +84,7 @@ def test_log_std_cap_schedule_reaches_the_learner_and_every_runner(ray_session):
     try:
         results = [algo.train() for _ in range(3)]
         steps_before_last = results[1]["env_steps_total"]
-        expected = log_std_cap_at(steps_before_last, 0.0, -4.0, 0, 960)
+        expected = experiment.algorithm.max_log_std.cap_at(steps_before_last)
         assert -4.0 < expected < 0.0 and results[2]["log_std_cap"] == pytest.approx(expected)
         learner = [r.get() for r in algo.learner_group.foreach_learner(
             lambda l: float(l.module[DEFAULT_MODULE_ID].log_std_cap))]

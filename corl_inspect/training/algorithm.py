@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 import torch
 from ray.rllib.algorithms.ppo import PPO
+from ray.rllib.core import DEFAULT_MODULE_ID
 
 from corl_inspect.load import evaluation_experiment, load_experiment
 from corl_inspect.rollout import first_episodes
 from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 from corl_inspect.training.policy import deterministic_policy
-from corl_inspect.training.ppo_module import log_std_cap_at
 
 CURRICULA_FILE = "curricula.json"
 
@@ -61,15 +61,11 @@ class ExperimentPPO(PPO):
         schedule = self.experiment.algorithm.max_log_std if self.experiment.algorithm else None
         if schedule is None:
             return None
-        cap = log_std_cap_at(self._steps_before, schedule.start, schedule.end, schedule.start_steps, schedule.end_steps)
-
-        def set_cap(module):
-            for sub in module.values() if hasattr(module, "values") else [module]:
-                if hasattr(sub, "log_std_cap"):
-                    sub.log_std_cap.fill_(cap)
-
-        self.learner_group.foreach_learner(lambda learner: set_cap(learner.module))
-        self.env_runner_group.foreach_env_runner(lambda runner: set_cap(runner.module))
+        cap = schedule.cap_at(self._steps_before)
+        self.learner_group.foreach_learner(lambda learner: learner.module[DEFAULT_MODULE_ID].log_std_cap.fill_(cap))
+        # a local env runner beside remote ones holds no module
+        self.env_runner_group.foreach_env_runner(
+            lambda runner: runner.module is not None and runner.module.log_std_cap.fill_(cap))
         return cap
 
     def evaluate_policy(self) -> dict:

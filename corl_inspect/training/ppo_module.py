@@ -32,17 +32,14 @@ class PPOModule(DefaultPPOTorchRLModule):
         return self._capped(super()._forward_train(batch, **kwargs))
 
     def _capped(self, output: dict) -> dict:
-        """[mean, log_std] with log_std at most `log_std_cap` (the mean untouched)."""
+        """[mean, log_std] with log_std at most `log_std_cap` (the mean untouched); as it is
+        without a cap, so an uncapped module pays nothing on each forward."""
+        if torch.isinf(self.log_std_cap):
+            return output
         inputs = output[Columns.ACTION_DIST_INPUTS]
         mean, log_std = inputs.chunk(2, dim=-1)
         output[Columns.ACTION_DIST_INPUTS] = torch.cat([mean, torch.minimum(log_std, self.log_std_cap)], dim=-1)
         return output
-
-
-def log_std_cap_at(env_steps: int, start: float, end: float, start_steps: int, end_steps: int) -> float:
-    """The cap of a linear schedule: `start` until `start_steps`, `end` from `end_steps`, linear between."""
-    fraction = min(max((env_steps - start_steps) / (end_steps - start_steps), 0.0), 1.0)
-    return start + fraction * (end - start)
 
 
 def set_initial_log_std(pi_head: torch.nn.Module, value: float) -> None:
