@@ -1,11 +1,12 @@
 """corl-inspect: assemble batched RL environments from YAML experiment files of plugins."""
 from gymnasium.envs.registration import register, registry as _gym_registry
 
+from corl_inspect.api import make_env
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import load_experiment
 from corl_inspect.single_env import ExperimentEnv
-from corl_inspect.vector_env import ExperimentVectorEnv, make_env
+from corl_inspect.vector_env import ExperimentVectorEnv
 
 GYM_ID = "corl_inspect/Inspection-v0"
 if GYM_ID not in _gym_registry:

@@ -1,8 +1,9 @@
 """Turn a validated `Experiment` into a running `Pipeline` of plugin instances.
 
-Plugins are built in running order; each one's signal references (`Plugin.inputs`) are
-checked against the signals built before it, so a typo or a sensor listed too late is one
-clear error naming the key in the experiment file.
+Plugins are built in running order (the simulator, then `SECTION_KINDS`). Before each one is
+built, what it reads is checked: its signal references (`Plugin.inputs`) against the signals
+built before it, and its `simulator_interface` against the simulator. A typo, a sensor listed
+too late or a plugin on the wrong simulator is one clear error naming the key in the file.
 """
 from __future__ import annotations
 
@@ -11,8 +12,12 @@ from gymnasium import spaces
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Component, Experiment
-from corl_inspect.pipeline import Named, Pipeline
-from corl_inspect.plugin import BuildContext, Plugin
+from corl_inspect.pipeline import KeyedPlugin, Pipeline
+from corl_inspect.plugin import BuildContext, Plugin, missing_members
+from corl_inspect.schema import SECTION_KINDS
+
+STEP_SPACE = spaces.Box(0, np.iinfo(np.int64).max, (), np.int64)  # signals["episode"]["step"]
+FLAG_SPACE = spaces.Box(0, 1, (), np.bool_)  # each of signals["dones"]
 
 
 def _build(component: Component, context: BuildContext, experiment: Experiment) -> Plugin:
@@ -36,42 +41,49 @@ def _check_signal(ref: str, loc: list, context: BuildContext, experiment: Experi
     return source, field
 
 
-def _check_inputs(plugin: Plugin, component: Component, context: BuildContext, experiment: Experiment) -> None:
-    for param, ref in plugin.inputs().items():
+def _check_reads(component: Component, context: BuildContext, experiment: Experiment) -> None:
+    """What the component's plugin reads exists: its signals, and what it needs of the simulator."""
+    interface = component.plugin.simulator_interface
+    if interface is not None:
+        lacking = missing_members(context.simulator, interface)
+        if lacking:
+            raise experiment.error(
+                [*component.path.split("."), "plugin"],
+                f"{component.plugin.name} needs a simulator with {interface.__name__}'s attributes; "
+                f"{context.simulator.name!r} lacks {', '.join(lacking)}",
+                given=component.plugin.name, allowed=f"a simulator providing {interface.__name__}")
+    for param, ref in component.plugin.inputs(component.params).items():
         _check_signal(ref, [*component.path.split("."), param], context, experiment)
 
 
-def assemble(experiment: Experiment, num_envs: int) -> Pipeline:
+def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") -> Pipeline:
     """Build every plugin for `num_envs` copies and wire them into a pipeline."""
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
     context = BuildContext(num_envs=num_envs)
-    sim_component = experiment.simulator
-    simulator = _build(sim_component, context, experiment)
+    simulator = _build(experiment.simulator, context, experiment)
     context.simulator = simulator
     context.signal_spaces["sim"] = simulator.state_spaces()
-    context.signal_spaces["episode"] = {"step": spaces.Box(0, np.iinfo(np.int64).max, (), np.int64)}
+    context.signal_spaces["episode"] = {"step": STEP_SPACE}
 
-    built: dict[str, list[Named]] = {}
-    for section in ("actuators", "sensors", "observation", "dones", "rewards"):
-        built[section] = []
+    sections: dict[str, list[KeyedPlugin]] = {}
+    for section in SECTION_KINDS:
+        sections[section] = []
         for component in experiment.section(section):
+            _check_reads(component, context, experiment)
             plugin = _build(component, context, experiment)
-            _check_inputs(plugin, component, context, experiment)
             if section == "actuators":
                 context.signal_spaces[component.key] = plugin.control_spaces()
             elif section == "sensors":
                 context.signal_spaces[component.key] = plugin.output_spaces()
-            built[section].append(Named(component.key, plugin))
+            sections[section].append(KeyedPlugin(component.key, plugin))
         if section == "dones":
-            flag = spaces.Box(0, 1, (), np.bool_)
-            context.signal_spaces["dones"] = {n.key: flag for n in built["dones"]}
+            context.signal_spaces["dones"] = {d.key: FLAG_SPACE for d in sections["dones"]}
 
-    provided = {k for a in built["actuators"] for k in a.plugin.control_spaces()}
+    provided = {k for a in sections["actuators"] for k in a.plugin.control_spaces()}
     missing = [k for k in simulator.control_spaces() if k not in provided]
     if missing:
         raise experiment.error(["env", "actuators"], f"the simulator needs controls no actuator provides: {missing}",
                                allowed=", ".join(sorted(provided)) or "none")
     info = {name: _check_signal(ref, ["env", "info", name], context, experiment) for name, ref in experiment.info.items()}
-    return Pipeline(num_envs, simulator, built["actuators"], built["sensors"], built["observation"],
-                    built["dones"], built["rewards"], info, dict(experiment.metrics), context.signal_spaces)
+    return Pipeline(num_envs, simulator, sections, info, experiment.metrics, context.signal_spaces, info_level)

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import (
-    BuildContext, ReadsSource, ComponentKey, Done, Glue, Params, Reward, Sensor, SignalRef, Signals, read_signal,
+    BuildContext, ComponentKey, Done, Observation, Params, ReadsSource, Reward, Sensor, SignalRef, Signals, read_signal,
 )
 
 
@@ -44,11 +44,18 @@ class ScaledParams(Params):
     )
 
 
-class Scaled(ReadsSource, Glue):
+class Scaled(ReadsSource, Observation):
     """Observation slice `scale * signal`, flattened per copy."""
 
     name = "scaled"
     Params = ScaledParams
+
+    def __init__(self, params: ScaledParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        source, field = params.source.split(".", 1)
+        signal = context.signal_spaces[source][field]  # checked to exist before the build
+        self._scale = self._factor(signal)
+        self._space = self._scaled_space(signal)
 
     def _factor(self, space: spaces.Box) -> np.ndarray:
         size = int(np.prod(space.shape))
@@ -63,16 +70,16 @@ class Scaled(ReadsSource, Glue):
             raise ValueError(f"scale has {factor.size} factors; {self.params.source} has {size} elements")
         return np.broadcast_to(factor, (size,)).copy()
 
-    def space(self, signal_spaces) -> spaces.Box:
-        source, field = self.params.source.split(".", 1)
-        src = signal_spaces[source][field]
-        self._scale = self._factor(src)
+    def _scaled_space(self, src: spaces.Box) -> spaces.Box:
         with np.errstate(invalid="ignore"):
             ends = np.stack([np.ravel(np.broadcast_to(src.low, src.shape)) * self._scale,
                              np.ravel(np.broadcast_to(src.high, src.shape)) * self._scale])
         low, high = ends.min(0), ends.max(0)  # 0 * inf gives nan: such an end is unbounded
         low, high = np.where(np.isnan(low), -np.inf, low), np.where(np.isnan(high), np.inf, high)
         return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+    def space(self) -> spaces.Box:
+        return self._space
 
     def observe(self, signals: Signals) -> np.ndarray:
         value = read_signal(signals, self.params.source)
@@ -107,8 +114,9 @@ class DoneReward(Reward):
     Params = DoneRewardParams
     tunable = ("value",)
 
-    def inputs(self) -> dict[str, str]:
-        return {"done": f"dones.{self.params.done}"}
+    @classmethod
+    def inputs(cls, params: DoneRewardParams) -> dict[str, str]:
+        return {"done": f"dones.{params.done}"}
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         return np.where(dones[self.params.done], self.params.value, 0.0)

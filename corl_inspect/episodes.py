@@ -10,11 +10,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from corl_inspect.schema import MetricSpec
+
+
 class EpisodeAccumulator:
     """Running return, length and metrics of each copy's current episode."""
 
-    def __init__(self, num_envs: int, metrics: Mapping[str, tuple[str, str]]) -> None:
-        self.metrics = dict(metrics)
+    def __init__(self, num_envs: int, metrics: Mapping[str, MetricSpec]) -> None:
+        self.metrics = {name: (spec.info, spec.reduce) for name, spec in metrics.items()}
         self.returns = np.zeros(num_envs)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
         self.values = {name: np.zeros(num_envs) for name in self.metrics}

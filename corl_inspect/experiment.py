@@ -17,7 +17,9 @@ from pydantic import ValidationError
 from corl_inspect.errors import ExperimentError, key_path
 from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
-from corl_inspect.schema import IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec, ReportSpec
+from corl_inspect.schema import (
+    IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec, MetricSpec, ReportSpec, split_parameter_path,
+)
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 from corl_inspect.yaml_loader import Origins, apply_override, leaf_paths, load_yaml, origin_of
 
@@ -37,14 +39,28 @@ class Component:
 
 
 @dataclass(frozen=True)
+class Measure:
+    """How tables and figures show one episode column: its label (with the unit) and a factor."""
+
+    name: str
+    label: str
+    scale: float = 1.0
+
+
+EPISODE_BASICS = {"return": Measure("return", "total reward"), "length": Measure("length", "episode length [steps]")}
+
+
+@dataclass(frozen=True)
 class Experiment:
+    """A checked experiment and the facts derived from it, each computed here and nowhere else."""
+
     name: str
     data: Mapping[str, Any]  # the resolved file content, after extends, includes and overrides
     origins: Origins
     registry: Registry
-    components: Mapping[str, tuple[Component, ...]]  # section -> components in file order
-    info: Mapping[str, str]
-    metrics: Mapping[str, tuple[str, str]]  # metric name -> (info key, reduction)
+    components: Mapping[str, tuple[Component, ...]]  # "simulator" and each section -> components in file order
+    info: Mapping[str, str]  # info key -> "source.field"
+    metrics: Mapping[str, MetricSpec]  # per-episode metric name -> its spec
     algorithm: AlgorithmSpec | None = None
     training: TrainingSpec | None = None
     report: ReportSpec = field(default_factory=ReportSpec)
@@ -55,6 +71,55 @@ class Experiment:
 
     def section(self, name: str) -> tuple[Component, ...]:
         return self.components[name]
+
+    @property
+    def outcomes(self) -> tuple[str, ...]:
+        """The outcome names: the keys of `env.dones`, in file order (the first that fires wins)."""
+        return tuple(c.key for c in self.section("dones"))
+
+    @property
+    def episode_columns(self) -> tuple[str, ...]:
+        """What every finished episode reports: return, length (steps) and each metric."""
+        return ("return", "length", *self.metrics)
+
+    @property
+    def reported_columns(self) -> tuple[str, ...]:
+        """The episode columns tables and curve figures show: each metric, then the return."""
+        return (*self.metrics, "return")
+
+    def measure(self, name: str) -> Measure:
+        """Label and scale of an episode column (a metric's own, or the defaults of return and length)."""
+        if name in self.metrics:
+            spec = self.metrics[name]
+            return Measure(name, spec.label or name, spec.scale)
+        return EPISODE_BASICS.get(name, Measure(name, name))
+
+    @property
+    def curricula(self) -> Mapping[str, Any]:
+        """Curriculum name -> its spec (none without a training section)."""
+        return self.training.curricula if self.training else {}
+
+    @property
+    def evaluation_overrides(self) -> tuple[str, ...]:
+        """`training.evaluation.overrides`: how the evaluation env differs from the training env."""
+        return tuple(self.training.evaluation.overrides) if self.training else ()
+
+    @property
+    def evaluation_seed(self) -> int:
+        """Seed of the evaluation starts (the same for in-training and final evaluations)."""
+        return self.training.evaluation.seed if self.training else 0
+
+    def parameter(self, path: str) -> Any:
+        """The configured value of `SECTION.NAME.PARAM`, e.g. the start of a curriculum."""
+        section, key, param = split_parameter_path(path)
+        found = {c.key: c for c in self.section(section)}
+        if key not in found:
+            raise ExperimentError(f"no {section} entry of this name", key=path, given=key, allowed=", ".join(found))
+        params = found[key].params
+        if param not in type(params).model_fields:
+            raise ExperimentError(f"{found[key].plugin.name} has no such parameter", key=path, given=param,
+                                  allowed=", ".join(type(params).model_fields))
+        return getattr(params, param)
 
     def error(self, loc: Sequence, problem: str, **details: Any) -> ExperimentError:
         """An error about key path `loc`, naming the file (or override) that set it."""
@@ -153,11 +218,10 @@ def read_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
     for section in SECTION_KINDS:
         entries = getattr(env, section)
         components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
-    metrics = {name: (m.info, m.reduce) for name, m in spec.metrics.items()}
-    for name, (key, _) in metrics.items():
-        if key not in env.info:
+    for name, metric in spec.metrics.items():
+        if metric.info not in env.info:
             raise ExperimentError("a metric reads an info key that env.info does not define",
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
-                                  given=key, allowed=", ".join(env.info) or "none")
-    return Experiment(spec.name, data, origins, registry, components, dict(env.info), metrics,
+                                  given=metric.info, allowed=", ".join(env.info) or "none")
+    return Experiment(spec.name, data, origins, registry, components, dict(env.info), dict(spec.metrics),
                       spec.algorithm, spec.training, spec.report)

@@ -1,29 +1,34 @@
 """One batched step of an assembled environment, as a short pipeline over plugins.
 
-    actions -> actuators -> simulator.step -> [simulator.reset where a copy restarts]
-            -> sensors -> dones -> rewards -> glues (observation) and info
+    actions -> _act (actuators) -> _move (simulator.step, then simulator.reset where a copy
+    restarts) -> _measure (sensors) -> _end_flags (dones) -> _rewards -> _outcomes
+    -> _observation -> _info
 
 Autoreset is gymnasium's NEXT_STEP mode: the step after a copy's episode ended resets that copy
 (its action is ignored, its reward is 0, it is neither terminated nor truncated), so `reset` and
-the restart of a copy run through the same code.
+the restart of a copy run through the same stages.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
-from gymnasium import spaces
 from pydantic import ValidationError
 
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError
-from corl_inspect.plugin import Plugin, Signals, Simulator
+from corl_inspect.plugin import Plugin, Signals, SignalSpaces, Simulator
+from corl_inspect.schema import MetricSpec, split_parameter_path
 from corl_inspect.spaces import concat_boxes
 
+INFO_LEVELS = ("full", "episode")  # full: every env.info quantity and reward term; episode: outcomes only
 
-@dataclass
-class Named:
+
+@dataclass(frozen=True)
+class KeyedPlugin:
+    """A built plugin and its key in the experiment (its signal source, log and override name)."""
+
     key: str
     plugin: Any
 
@@ -35,40 +40,41 @@ class Pipeline:
         self,
         num_envs: int,
         simulator: Simulator,
-        actuators: list[Named],
-        sensors: list[Named],
-        glues: list[Named],
-        dones: list[Named],
-        rewards: list[Named],
+        sections: Mapping[str, list[KeyedPlugin]],
         info: dict[str, tuple[str, str]],
-        metrics: dict[str, tuple[str, str]],
-        signal_spaces: dict[str, dict[str, spaces.Box]],
+        metrics: Mapping[str, MetricSpec],
+        signal_spaces: SignalSpaces,
+        info_level: str = "full",
     ) -> None:
-        self.num_envs = num_envs
-        self.simulator, self.actuators, self.sensors = simulator, actuators, sensors
-        self.glues, self.dones, self.rewards, self.info_sources = glues, dones, rewards, info
-        self.signal_spaces = signal_spaces
-        self.action_space = concat_boxes([a.plugin.action_space() for a in actuators])
-        self.observation_space = concat_boxes([g.plugin.space(signal_spaces) for g in glues])
-        widths = [int(np.prod(a.plugin.action_space().shape)) for a in actuators]
-        self._action_splits = np.cumsum(widths)[:-1]
-        self._outcome_names = np.array(["", *(d.key for d in dones)])
-        self._truncating = np.array([d.plugin.truncates for d in dones], dtype=bool)
+        if info_level not in INFO_LEVELS:
+            raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
+        self.num_envs, self.simulator, self.sections = num_envs, simulator, dict(sections)
+        self.actuators, self.sensors = sections["actuators"], sections["sensors"]
+        self.observations, self.dones, self.rewards = sections["observation"], sections["dones"], sections["rewards"]
+        self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
+        # what every step needs, computed once
+        self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
+        slices = [o.plugin.space() for o in self.observations]
+        self.observation_space = concat_boxes(slices)
+        self._observation_edges = np.cumsum([s.shape[0] for s in slices])
+        self._action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
+        self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
+        self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
+        self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
         self._all = np.ones(num_envs, dtype=bool)
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
-        self.info_level = "full"  # or "episode": outcome, episode_step and finished episodes only
-        self.last_signals: Signals = {}
+        self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
 
     # --- the two entry points ---------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None):
         """Start a new episode in every copy. Returns (obs, info)."""
         started = self._all
-        controls = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
+        signals = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
         self.simulator.reset(started, rng, options)
         self.steps[:] = 0
-        obs, _, _, _, info = self._observe(started, controls)
+        obs, _, _, _, info = self._after_motion(started, signals)
         return obs, info
 
     def step(self, actions: np.ndarray, rng: np.random.Generator):
@@ -77,15 +83,21 @@ class Pipeline:
         started = self.needs_reset
         if started.any():
             actions = np.where(started[:, None], 0.0, actions)
-        controls = self._act(actions)
-        self.simulator.step({k: v for signal in controls.values() for k, v in signal.items()})
-        self.steps += 1
-        if started.any():
-            self.simulator.reset(started, rng, None)
-            self.steps[started] = 0
-        return self._observe(started, controls)
+        signals = self._act(actions)
+        self._move(signals, started, rng)
+        return self._after_motion(started, signals)
 
-    # --- the stages ---------------------------------------------------------------------------
+    def _after_motion(self, started: np.ndarray, signals: Signals):
+        """The stages after the simulator moved, the same for a reset and a step."""
+        running = ~started
+        self._measure(signals, started)
+        flags = self._end_flags(signals, running)
+        terms, reward = self._rewards(signals, flags, running)
+        code, terminated, truncated = self._outcomes(flags)
+        obs = self._observation(signals)
+        return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code)
+
+    # --- the stages, in running order --------------------------------------------------------
     def _checked(self, actions: np.ndarray) -> np.ndarray:
         actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         if actions.shape[1] != self.action_space.shape[0]:
@@ -99,74 +111,89 @@ class Pipeline:
         return actions
 
     def _act(self, actions: np.ndarray) -> Signals:
+        """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
         slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
         return {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
 
-    def _observe(self, started: np.ndarray, signals: Signals):
+    def _move(self, signals: Signals, started: np.ndarray, rng: np.random.Generator) -> None:
+        """The simulator steps every copy, then draws new starts for the copies that restart."""
+        self.simulator.step({k: v for controls in signals.values() for k, v in controls.items()})
+        self.steps += 1
+        if started.any():
+            self.simulator.reset(started, rng, None)
+            self.steps[started] = 0
+
+    def _measure(self, signals: Signals, started: np.ndarray) -> None:
+        """The simulator's state, the step count and every sensor's fields, into `signals`."""
         signals["sim"] = self.simulator.state
         signals["episode"] = {"step": self.steps}
         for sensor in self.sensors:
             signals[sensor.key] = sensor.plugin.measure(signals, started)
-        running = ~started
+        self.last_signals = signals
+
+    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
+        """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
         flags = {d.key: d.plugin.check(signals) & running for d in self.dones}
         signals["dones"] = flags
-        self.last_signals = signals  # for recorders (figures, animations); not copied
+        return flags
+
+    def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
+        """Each term by key (0 for a copy that starts now) and their (E,) sum."""
         terms = {r.key: np.where(running, r.plugin.compute(signals, flags), 0.0) for r in self.rewards}
         reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
+        return terms, reward
+
+    def _outcomes(self, flags: dict[str, np.ndarray]):
+        """(E,) outcome codes (0: running, i: the i-th done, the first listed that fired wins),
+        and the terminated and truncated flags."""
         code = np.zeros(self.num_envs, dtype=np.int64)
-        for i in range(len(self.dones) - 1, -1, -1):  # the first done listed names the outcome
+        for i in range(len(self.dones) - 1, -1, -1):
             code[flags[self.dones[i].key]] = i + 1
         ended = code > 0
-        truncated = ended & np.concatenate([[False], self._truncating])[code]
-        terminated = ended & ~truncated
+        truncated = ended & self._truncates[code]
         self.needs_reset = ended
-        obs = np.concatenate([g.plugin.observe(signals) for g in self.glues], axis=1).astype(np.float32)
+        return code, ended & ~truncated, truncated
+
+    def _observation(self, signals: Signals) -> np.ndarray:
+        obs = np.concatenate([o.plugin.observe(signals) for o in self.observations], axis=1).astype(np.float32)
         if not np.isfinite(obs).all():
             self._refuse_non_finite(obs)
-        raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
-        info = self._info(raw, terms, self._outcome_names[code])
-        episode = self.episodes.add(started, reward, raw)
-        info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
-        info["_episode"] = ended
-        return obs, reward, terminated, truncated, info
+        return obs
 
     def _refuse_non_finite(self, obs: np.ndarray) -> None:
-        widths = [g.plugin.space(self.signal_spaces).shape[0] for g in self.glues]
         bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
-        edges = np.cumsum(widths)
-        glue = self.glues[int(np.searchsorted(edges, bad_columns[0], side="right"))].key
+        part = self.observations[int(np.searchsorted(self._observation_edges, bad_columns[0], side="right"))].key
         copies = np.flatnonzero(~np.isfinite(obs).all(axis=1))
-        raise FloatingPointError(f"observation slice {glue!r} is NaN or inf in copies {copies[:8].tolist()}: "
+        raise FloatingPointError(f"observation slice {part!r} is NaN or inf in copies {copies[:8].tolist()}: "
                                  f"a plugin computed a non-finite value")
 
-    def _info(self, raw: dict[str, np.ndarray], terms: dict[str, np.ndarray], outcome: np.ndarray) -> dict[str, Any]:
+    def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
+              code: np.ndarray) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
         step an episode ends, `episode` (masked to the copies that ended) holds its return,
         length and the experiment's metrics."""
-        mask = self._all
+        raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
+        mask, ended = self._all, code > 0
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
                 info[name], info["_" + name] = value, mask
             info["reward_terms"] = {**terms, **{"_" + k: mask for k in terms}}
             info["_reward_terms"] = mask
-        info["outcome"], info["_outcome"] = outcome, mask
+        info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
+        episode = self.episodes.add(started, reward, raw)
+        info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
+        info["_episode"] = ended
         return info
 
     # --- run-time parameters ------------------------------------------------------------------
     def _find(self, path: str) -> tuple[Plugin, str, str]:
-        parts = path.removeprefix("env.").split(".")
-        sections = {"actuators": self.actuators, "sensors": self.sensors, "observation": self.glues,
-                    "dones": self.dones, "rewards": self.rewards}
-        if len(parts) != 3 or parts[0] not in sections:
-            raise ExperimentError("a run-time parameter is SECTION.NAME.PARAM", key=path,
-                                  allowed="sections " + ", ".join(sections))
-        section, key, param = parts
-        found = {n.key: n.plugin for n in sections[section]}
-        if key not in found:
-            raise ExperimentError(f"no {section} entry of this name", key=path, given=key, allowed=", ".join(found))
-        plugin = found[key]
+        section, key, param = split_parameter_path(path)
+        plugin = self._by_path.get(f"{section}.{key}")
+        if plugin is None:
+            raise ExperimentError(f"no {section} entry of this name", key=path, given=key,
+                                  allowed=", ".join(p.key for p in self.sections[section]))
         if param not in plugin.tunable:
             raise ExperimentError(f"{plugin.name} cannot change this parameter while running", key=path,
                                   given=param, allowed=", ".join(plugin.tunable) or "none")

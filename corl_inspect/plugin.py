@@ -3,15 +3,23 @@
 Every plugin works on whole batches: arrays whose first axis is the E environment copies.
 A step passes through them in this order (see `corl_inspect.pipeline`):
 
-    actions -> actuators -> simulator.step -> sensors -> dones -> rewards -> glues (observation)
+    actions -> actuators -> simulator.step -> sensors -> dones -> rewards -> observation
 
 Signals are what plugins read: `signals[source][field]`, an (E, ...) array, where `source` is
-`"sim"` (the simulator's state), `"episode"` (the step count), an actuator's or a sensor's key.
-A plugin reads its current parameters from `self.params` at every call, so that a parameter
-set at run time (a curriculum) takes effect at the next step.
+`"sim"` (the simulator's state), `"episode"` (the step count), `"dones"` (this step's done
+flags), an actuator's or a sensor's key. A plugin reads its current parameters from
+`self.params` at every call, so that a parameter set at run time (a curriculum) takes effect at
+the next step.
+
+The contract is explicit: each kind's methods are abstract, so a class that misses one is
+refused when its module is registered; `inputs(params)` names the signals a plugin reads and is
+checked before the plugin is built; `simulator_interface` names what a plugin needs of the
+simulator beyond the `Simulator` methods, checked at assembly. Methods that return spaces only
+return them: whatever they depend on is computed in `__init__`.
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Annotated, Any, ClassVar
 
@@ -20,6 +28,7 @@ from gymnasium import spaces
 from pydantic import BaseModel, ConfigDict, Field
 
 Signals = dict[str, dict[str, np.ndarray]]
+SignalSpaces = dict[str, dict[str, spaces.Box]]
 
 SignalRef = Annotated[str, Field(pattern=r"^[A-Za-z_]\w*\.[A-Za-z_]\w*$", description="a signal, 'source.field'")]
 ComponentKey = Annotated[str, Field(pattern=r"^[A-Za-z_]\w*$", description="the key of another component")]
@@ -44,31 +53,53 @@ class BuildContext:
 
     num_envs: int
     simulator: "Simulator | None" = None
-    signal_spaces: dict[str, dict[str, spaces.Box]] = field(default_factory=dict)
+    signal_spaces: SignalSpaces = field(default_factory=dict)
 
 
-class Plugin:
+class Plugin(ABC):
     """Base of all plugins. Subclasses set `kind`, `name` (the name used in YAML) and `Params`."""
 
     kind: ClassVar[str] = ""
     name: ClassVar[str] = ""
     Params: ClassVar[type[Params]] = Params
     tunable: ClassVar[tuple[str, ...]] = ()  # parameters that may be set while running
+    # a class (e.g. a typing.Protocol) of the attributes this plugin reads from the simulator,
+    # beyond the Simulator methods; assembly refuses a simulator that lacks one
+    simulator_interface: ClassVar[type | None] = None
 
     def __init__(self, params: Params, context: BuildContext) -> None:
         self.params = params
         self.num_envs = context.num_envs
 
-    def inputs(self) -> dict[str, str]:
-        """Signals this plugin reads, `{param name: "source.field"}`, checked when it is built."""
+    @classmethod
+    def inputs(cls, params: Params) -> dict[str, str]:
+        """Signals a plugin with these parameters reads, `{param name: "source.field"}`;
+        assembly checks them against the signals built before it, then builds the plugin."""
         return {}
 
 
 class ReadsSource:
     """Mixin for a plugin whose parameters name the signal it reads as `source`."""
 
-    def inputs(self) -> dict[str, str]:
-        return {"source": self.params.source}
+    @classmethod
+    def inputs(cls, params: Params) -> dict[str, str]:
+        return {"source": params.source}
+
+
+def interface_members(interface: type) -> list[str]:
+    """The attribute and method names a class of annotations and methods (a Protocol) declares."""
+    names: set[str] = set()
+    for klass in interface.__mro__:
+        if klass in (object,) or klass.__module__ == "typing":
+            continue
+        names |= set(vars(klass).get("__annotations__", {}))
+        names |= {n for n, v in vars(klass).items() if callable(v) and not n.startswith("_")}
+    return sorted(names)
+
+
+def missing_members(obj: Any, interface: type) -> list[str]:
+    """What `obj` lacks of `interface` (see `interface_members`)."""
+    return [name for name in interface_members(interface) if not hasattr(obj, name)]
 
 
 class Simulator(Plugin):
@@ -76,26 +107,26 @@ class Simulator(Plugin):
 
     kind = "simulator"
 
+    @abstractmethod
     def state_spaces(self) -> dict[str, spaces.Box]:
         """Per-copy space of each state array in `self.state`."""
-        raise NotImplementedError
 
     @property
+    @abstractmethod
     def state(self) -> dict[str, np.ndarray]:
         """Named (E, ...) arrays, exposed to other plugins as `signals["sim"]`."""
-        raise NotImplementedError
 
+    @abstractmethod
     def control_spaces(self) -> dict[str, spaces.Box]:
         """Per-copy spaces of the controls `step` needs; the actuators must provide them all."""
-        raise NotImplementedError
 
+    @abstractmethod
     def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
         """Draw new initial conditions for the copies where `mask` (E,) is True."""
-        raise NotImplementedError
 
+    @abstractmethod
     def step(self, controls: dict[str, np.ndarray]) -> None:
         """Advance every copy by one time step under `controls` (the actuators' outputs)."""
-        raise NotImplementedError
 
 
 class Actuator(Plugin):
@@ -103,17 +134,17 @@ class Actuator(Plugin):
 
     kind = "actuator"
 
+    @abstractmethod
     def action_space(self) -> spaces.Box:
         """Per-copy space of this actuator's slice of the action."""
-        raise NotImplementedError
 
+    @abstractmethod
     def control_spaces(self) -> dict[str, spaces.Box]:
         """Per-copy spaces of the controls (also its signals)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def act(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """(E, k) finite actions -> named control arrays (E, ...)."""
-        raise NotImplementedError
 
 
 class Sensor(Plugin):
@@ -121,27 +152,27 @@ class Sensor(Plugin):
 
     kind = "sensor"
 
+    @abstractmethod
     def output_spaces(self) -> dict[str, spaces.Box]:
         """Per-copy space of each field this sensor outputs."""
-        raise NotImplementedError
 
+    @abstractmethod
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
         """Fields (E, ...) for this step; `started` (E,) marks copies whose episode begins now."""
-        raise NotImplementedError
 
 
-class Glue(Plugin):
-    """One slice of the observation vector, built from signals."""
+class Observation(Plugin):
+    """One slice of the observation vector, built from signals (an entry of `env.observation`)."""
 
-    kind = "glue"
+    kind = "observation"
 
-    def space(self, signal_spaces: dict[str, dict[str, spaces.Box]]) -> spaces.Box:
+    @abstractmethod
+    def space(self) -> spaces.Box:
         """Per-copy, one-dimensional space of this slice."""
-        raise NotImplementedError
 
+    @abstractmethod
     def observe(self, signals: Signals) -> np.ndarray:
         """(E, d) float array."""
-        raise NotImplementedError
 
 
 class Done(Plugin):
@@ -150,9 +181,9 @@ class Done(Plugin):
     kind = "done"
     truncates: ClassVar[bool] = False  # True: a time limit (truncation), not a terminal state
 
+    @abstractmethod
     def check(self, signals: Signals) -> np.ndarray:
         """(E,) bool: the episode ends now for these copies."""
-        raise NotImplementedError
 
 
 class Reward(Plugin):
@@ -160,9 +191,9 @@ class Reward(Plugin):
 
     kind = "reward"
 
+    @abstractmethod
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         """(E,) float reward of this step; `dones` are this step's done flags by key."""
-        raise NotImplementedError
 
 
-PLUGIN_KINDS: tuple[type[Plugin], ...] = (Simulator, Actuator, Sensor, Glue, Done, Reward)
+PLUGIN_KINDS: tuple[type[Plugin], ...] = (Simulator, Actuator, Sensor, Observation, Done, Reward)

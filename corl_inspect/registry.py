@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import inspect
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from types import MappingProxyType
@@ -56,6 +57,14 @@ class Registry:
                     raise ExperimentError(
                         "PLUGINS holds something that is not a named plugin class",
                         key="plugins", given=f"{module_name}: {plugin!r}",
+                    )
+                if inspect.isabstract(plugin):
+                    missing = ", ".join(sorted(plugin.__abstractmethods__))
+                    base = next(k for k in PLUGIN_KINDS if issubclass(plugin, k)).__name__
+                    raise ExperimentError(
+                        f"{plugin.kind} plugin {plugin.name!r} does not implement {missing}",
+                        key="plugins", given=f"{module_name}.{plugin.__name__}",
+                        allowed=f"a class defining every method of corl_inspect.plugin.{base}",
                     )
                 key = (plugin.kind, plugin.name)
                 if key in classes and classes[key] is not plugin:

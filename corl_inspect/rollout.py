@@ -8,7 +8,7 @@ import numpy as np
 
 from corl_inspect.episodes import finished_episodes
 from corl_inspect.experiment import Experiment
-from corl_inspect.vector_env import make_env
+from corl_inspect.vector_env import ExperimentVectorEnv
 
 Policy = Callable[[np.ndarray], np.ndarray]  # observations (E, d) -> actions (E, k)
 
@@ -22,7 +22,7 @@ def rollout(experiment: Experiment, episodes: int, num_envs: int, seed: int,
             policy: Policy | None = None, max_steps: int = 10_000_000) -> list[dict[str, Any]]:
     """The first `episodes` episodes to finish (outcome, return, length, metrics), copies
     restarting as they end."""
-    env = make_env(experiment, num_envs=num_envs, seed=seed)
+    env = ExperimentVectorEnv(experiment, num_envs=num_envs, seed=seed)
     policy = policy or random_policy(env.single_action_space, seed)
     obs, _ = env.reset(seed=seed)
     done: list[dict[str, Any]] = []
@@ -38,7 +38,7 @@ def first_episodes(experiment: Experiment, episodes: int, seed: int, policy: Pol
                    options: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """Exactly one episode in each of `episodes` copies, from the initial conditions that
     `seed` (and `options`) give: the same set of starts every call. Ordered by copy."""
-    env = make_env(experiment, num_envs=episodes, seed=seed)
+    env = ExperimentVectorEnv(experiment, num_envs=episodes, seed=seed)
     obs, info = env.reset(seed=seed, options=options)
     starts = start_columns(info)
     pending = np.ones(episodes, dtype=bool)

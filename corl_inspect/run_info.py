@@ -1,7 +1,6 @@
 """What a run folder records about how it was made: git revision, versions, command, time."""
 from __future__ import annotations
 
-import json
 import platform
 import subprocess
 import sys
@@ -42,9 +41,3 @@ def run_info(extra: dict | None = None) -> dict:
         "versions": versions,
         **(extra or {}),
     }
-
-
-def write_run_info(folder: Path, extra: dict | None = None) -> Path:
-    path = Path(folder) / "run_info.json"
-    path.write_text(json.dumps(run_info(extra), indent=1))
-    return path

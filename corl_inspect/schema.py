@@ -10,35 +10,47 @@ from typing import Any, Literal
 
 from pydantic import Field
 
+from corl_inspect.errors import ExperimentError
 from corl_inspect.strict_model import Strict
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
 
-# section of `env` -> plugin kind it holds
+# section of `env` -> plugin kind it holds, in the order the sections are built and run
+# (the simulator comes first, in a section of its own); the one list of sections
 SECTION_KINDS = {
     "actuators": "actuator",
     "sensors": "sensor",
-    "observation": "glue",
+    "observation": "observation",
     "dones": "done",
     "rewards": "reward",
 }
 
 
-Component = dict[str, Any]
-Section = dict[str, Component]
+def split_parameter_path(path: str) -> tuple[str, str, str]:
+    """'rewards.delta_v.weight' (or 'env.rewards.delta_v.weight') -> (section, key, param)."""
+    parts = path.removeprefix("env.").split(".")
+    if len(parts) != 3 or parts[0] not in SECTION_KINDS:
+        raise ExperimentError("a run-time parameter is SECTION.NAME.PARAM", key=path,
+                              allowed="sections " + ", ".join(SECTION_KINDS))
+    section, key, param = parts
+    return section, key, param
+
+
+RawComponent = dict[str, Any]  # `{plugin: NAME, ...parameters}`, checked later by the plugin's Params
+RawSection = dict[str, RawComponent]
 
 
 class EnvSpec(Strict):
     """`env:` — the pieces of the environment, in the order they run."""
 
-    simulator: Component
-    actuators: Section = Field(min_length=1)
-    sensors: Section = Field(default_factory=dict)
-    observation: Section = Field(min_length=1)
-    dones: Section = Field(default_factory=dict)
-    rewards: Section = Field(default_factory=dict)
+    simulator: RawComponent
+    actuators: RawSection = Field(min_length=1)
+    sensors: RawSection = Field(default_factory=dict)
+    observation: RawSection = Field(min_length=1)
+    dones: RawSection = Field(default_factory=dict)
+    rewards: RawSection = Field(default_factory=dict)
     info: dict[str, str] = Field(
         default_factory=dict, description="info key -> 'source.field' signal copied raw into every step's info"
     )

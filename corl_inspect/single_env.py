@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import gymnasium as gym
 
+from corl_inspect.api import as_experiment
 from corl_inspect.experiment import Experiment
 from corl_inspect.vector_env import ExperimentVectorEnv
 
@@ -34,7 +35,7 @@ class ExperimentEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, experiment: Experiment | str | Path, render_mode: str | None = None) -> None:
-        self._vec = ExperimentVectorEnv(experiment, num_envs=1)
+        self._vec = ExperimentVectorEnv(as_experiment(experiment), num_envs=1)
         self.experiment = self._vec.experiment
         self.observation_space = self._vec.single_observation_space
         self.action_space = self._vec.single_action_space

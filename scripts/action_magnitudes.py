@@ -14,9 +14,10 @@ import argparse
 
 import numpy as np
 
-from corl_inspect.evaluation.evaluate import evaluation_overrides, load_policy
-from corl_inspect.evaluation.run_dir import seed_runs
+from corl_inspect.load import evaluation_experiment
+from corl_inspect.policy import load_policy
 from corl_inspect.rollout import first_episodes
+from corl_inspect.run_folder import seed_runs
 
 EDGES = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0)
 
@@ -38,7 +39,7 @@ def main() -> None:
     print("| seed | median delta-V [m/s] | " + " | ".join(labels) + " | fired |")
     print("|---" * (len(labels) + 3) + "|")
     for s in seed_runs(args.run_dir):
-        experiment = s.experiment(evaluation_overrides(s.experiment(), []))
+        experiment = evaluation_experiment(s.experiment())
         policy, seen = load_policy(s.checkpoint(args.checkpoint)), []
 
         def recorded(obs):
@@ -46,12 +47,11 @@ def main() -> None:
             seen.append(action)
             return action
 
-        start_seed = experiment.training.evaluation.seed if experiment.training else 0
-        episodes = first_episodes(experiment, args.episodes, start_seed, recorded)
+        episodes = first_episodes(experiment, args.episodes, experiment.evaluation_seed, recorded)
         median = np.median([e["delta_v"] for e in episodes])
         # copies that already ended keep stepping (their actions are ignored): count only live ones
         live = np.concatenate(_live_actions(seen, [e["length"] for e in episodes]))
-        deadband = experiment.to_plain()["env"]["actuators"]["thrusters"].get("deadband", 0.0)
+        deadband = experiment.parameter("actuators.thrusters.deadband")
         fired = np.abs(live)[np.abs(live) >= deadband].sum() / np.abs(live).sum()
         print(f"| {s.seed} | {median:.2f} | " + " | ".join(f"{100 * x:.0f} %" for x in shares(live))
               + f" | {100 * fired:.0f} % |")

@@ -132,7 +132,7 @@ def test_out_of_range_action_is_clipped_per_axis(binary):
     assert info["delta_v"] == pytest.approx((1.0 + 0.5) / 12.0 * 10.0)
 
 
-def test_non_finite_observation_names_the_glue():
+def test_non_finite_observation_names_the_slice():
     experiment = corl_inspect.load_experiment(BINARY, ["env.observation.velocity.scale=1.0e+300"])
     env = make_env(experiment, num_envs=2)
     with pytest.raises(FloatingPointError, match=r"'velocity' is NaN or inf in copies \[1\]"):

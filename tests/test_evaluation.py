@@ -8,7 +8,7 @@ import pytest
 from corl_inspect import ExperimentError
 from corl_inspect.cli import main
 from corl_inspect.evaluation.evaluate import evaluate_run
-from corl_inspect.evaluation.run_dir import seed_runs
+from corl_inspect.run_folder import seed_runs
 
 
 def read_rows(path):
@@ -109,7 +109,7 @@ def test_exported_actor_gives_the_checkpoints_actions(evaluated):
     import onnxruntime
     import torch
 
-    from corl_inspect.evaluation.evaluate import load_policy
+    from corl_inspect.policy import load_policy
     from corl_inspect.evaluation.export import export_run
 
     run, _ = evaluated
@@ -145,7 +145,7 @@ def test_compare_puts_runs_beside_reference_rows(evaluated, tmp_path):
     other = tmp_path / "smoke_unevaluated"
     shutil.copytree(run, other, ignore=shutil.ignore_patterns("eval"))
     reference = tmp_path / "paper.yaml"
-    reference.write_text("paper: {seeds: 10, env_steps: 10000000, delta_v: [18.08, 17.8, 18.37]}\n")
+    reference.write_text("paper: {seeds: 10, env_steps: 10000000, delta_v: [18.08, 17.8, 18.37], note: Table 3}\n")
     text = compare_runs([run, other], tmp_path / "out", reference=reference, reps=200, printer=lambda line: None).read_text()
     rows = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in text.splitlines() if line.startswith("| ")}
     head = rows["run"]
@@ -154,12 +154,14 @@ def test_compare_puts_runs_beside_reference_rows(evaluated, tmp_path):
     m = summary["metrics"]["delta_v"]
     assert rows["smoke"][dv] == f"{m['iqm']:.4g} [{m['ci95'][0]:.4g}, {m['ci95'][1]:.4g}]"
     assert rows["smoke"][head.index("seeds")] == "2" and rows["smoke_unevaluated"][1] == "not evaluated"
+    assert "- paper: Table 3" in text.splitlines()  # the note the --reference help offers
     image = np.asarray(Image.open(tmp_path / "out" / "eval_curves.png").convert("L"), dtype=float)
     assert image.std() > 5
 
 
 @pytest.mark.parametrize("text, key", [("paper: {delta_v: [18.08, 17.8]}\n", "paper.delta_v"),
-                                       ("paper: {seeds: -1}\n", "paper.seeds"), ("[1, 2]\n", None)])
+                                       ("paper: {seeds: -1}\n", "paper.seeds"), ("[1, 2]\n", None),
+                                       ("paper: {note: [a, b]}\n", "paper.note"), ("paper: 3\n", "paper")])
 def test_compare_refuses_a_bad_reference_file(evaluated, tmp_path, text, key):
     from corl_inspect.evaluation.compare import compare_runs
 

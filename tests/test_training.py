@@ -162,7 +162,7 @@ def test_killed_run_resumes_from_its_checkpoints(tmp_path):
 
 
 def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):
-    from corl_inspect.training.progress import prune_checkpoints
+    from corl_inspect.run_folder import SeedFolder
 
     folders = []
     for i in range(5):
@@ -173,7 +173,7 @@ def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):
     for i, f in enumerate(folders):  # checkpoints 0-2 are old, 3-4 brand new
         age = 1000 - 100 * i if i < 3 else 1
         os.utime(f, (now - age, now - age))
-    deleted = prune_checkpoints(tmp_path, keep=2)
+    deleted = SeedFolder(0, tmp_path).prune_checkpoints(keep=2)
     # 0 and 1 have an old-enough newer checkpoint (1 and 2); 2's newer ones (3, 4) are too young
     assert deleted == folders[:2] and all(f.exists() for f in folders[2:])
-    assert prune_checkpoints(tmp_path, keep=2, safe_age_s=0.0) == [folders[2]]
+    assert SeedFolder(0, tmp_path).prune_checkpoints(keep=2, safe_age_s=0.0) == [folders[2]]

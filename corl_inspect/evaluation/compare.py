@@ -4,12 +4,13 @@ One table (each run's final evaluation: IQM [95 % CI] per metric, outcome rates,
 per seed) and one figure per curve source (each run's IQM over seeds and its 95 % band, one panel
 per metric), written as `compare.md` and `<source>_curves.png` in the output folder.
 
-A reference file (YAML) gives rows that were not run here, in the summaries' units:
-    binary ray (paper): {seeds: 10, env_steps: 10000000, inspected_fraction: [99.83, 99.74, 99.91], ...}
+A reference file (YAML) gives rows that were not run here, in the summaries' units, each with an
+optional note (printed under the table):
+    binary ray (paper): {seeds: 10, env_steps: 10000000, inspected_fraction: [99.83, 99.74, 99.91], ...,
+                         note: "van Wijk et al., AAS 23-342, Table 3"}
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Callable
 
@@ -17,16 +18,15 @@ import yaml
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.curves import Curve, curve, progress_of
-from corl_inspect.evaluation.evaluate import EVAL_DIR, label_of
 from corl_inspect.evaluation.plots import plot_compared
-from corl_inspect.evaluation.run_dir import seed_runs
+from corl_inspect.run_folder import PROGRESS_SOURCES, RunFolder
 
-COUNTS = ("seeds", "env_steps")  # what a reference row may give besides its metrics
-SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
+COUNTS = ("seeds", "env_steps")  # what a reference row may give besides its metrics and a note
+NOTE = "note"
 
 
 def read_reference(path: Path) -> dict[str, dict]:
-    """Reference rows: name -> {metric: [iqm, low, high], seeds: N, env_steps: N}, checked."""
+    """Reference rows: name -> {metric: [iqm, low, high], seeds: N, env_steps: N, note: TEXT}, checked."""
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:
@@ -34,7 +34,14 @@ def read_reference(path: Path) -> dict[str, dict]:
     if not isinstance(data, dict):
         raise ExperimentError("a reference file maps row names to metrics", file=str(path), given=type(data).__name__)
     for name, row in data.items():
+        if row is not None and not isinstance(row, dict):
+            raise ExperimentError("a reference row maps metrics to [iqm, low, high]", file=str(path), key=str(name),
+                                  given=row)
         for key, value in (row or {}).items():
+            if key == NOTE:
+                if not isinstance(value, str):
+                    raise ExperimentError("a note is text", file=str(path), key=f"{name}.{key}", given=value)
+                continue
             if key in COUNTS:
                 if not isinstance(value, int) or value < 1:
                     raise ExperimentError("a positive whole number", file=str(path), key=f"{name}.{key}", given=value)
@@ -42,18 +49,17 @@ def read_reference(path: Path) -> dict[str, dict]:
             ok = isinstance(value, list) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value)
             if not ok:
                 raise ExperimentError("a metric is [iqm, low, high]", file=str(path), key=f"{name}.{key}",
-                                      given=value)
-    return data
+                                      given=value, allowed=f"[iqm, low, high], {', '.join(COUNTS)} or {NOTE}")
+    return {name: row or {} for name, row in data.items()}
 
 
 def run_row(run_dir: Path) -> dict:
     """What the table shows of one run: its summary (or None), seeds and env steps per seed."""
-    seeds = seed_runs(run_dir)
+    run = RunFolder(Path(run_dir))
+    seeds = run.seeds()
     progress = progress_of(seeds)
     steps = [int(float(rows[-1]["env_steps"])) for rows in progress.values() if rows]
-    path = run_dir / EVAL_DIR / "summary.json"
-    summary = json.loads(path.read_text()) if path.is_file() else None
-    return {"name": run_dir.name, "seeds": len(seeds), "steps": steps, "summary": summary,
+    return {"name": run.path.name, "seeds": len(seeds), "steps": steps, "summary": run.summary(),
             "experiment": seeds[0].experiment(), "progress": progress}
 
 
@@ -98,19 +104,22 @@ def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None,
     ref = read_reference(reference) if reference else {}
     rows = [run_row(d) for d in run_dirs]
     first = rows[0]["experiment"]
-    names = [*first.metrics, "return"]
-    labels = {n: label_of(first, n) for n in names}  # name -> (label, scale)
+    names = list(first.reported_columns)
+    measures = {n: first.measure(n) for n in names}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# Comparison: {', '.join(names_seen)}", "",
              "Final evaluation of each run (`corl-inspect evaluate`): IQM over seeds and episodes "
              "[95 % stratified-bootstrap CI]; outcome rates over all episodes.", "",
-             *table(rows, ref, names, {n: label for n, (label, _) in labels.items()})]
-    for source, title in SOURCES.items():
+             *table(rows, ref, names, {n: m.label for n, m in measures.items()})]
+    notes = [f"- {name}: {row[NOTE]}" for name, row in ref.items() if NOTE in row]
+    if notes:
+        lines += ["", *notes]
+    for source, title in PROGRESS_SOURCES.items():
         panels: list[tuple[list[tuple[str, Curve]], str, float]] = []
         for n in names:
-            label, scale = labels[n]
-            panels.append(([(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows], label, scale))
+            runs = [(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows]
+            panels.append((runs, measures[n].label, measures[n].scale))
         if any(len(c.steps) for runs, _, _ in panels for _, c in runs):
             path = plot_compared(panels, out / f"{source}_curves.png", title)
             lines += ["", f"## {title}", "", f"![{title}]({path.name})"]

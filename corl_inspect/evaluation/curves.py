@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from corl_inspect.evaluation.run_dir import SeedRun
+from corl_inspect.run_folder import SeedFolder
 from corl_inspect.evaluation.statistics import curve_intervals
 
 
@@ -45,5 +45,5 @@ def curve(progress: dict[int, list[dict[str, str]]], column: str, reps: int = 10
     return Curve(column, steps.mean(axis=0), {s: (st, v) for s, (_, st, v) in series.items()}, iqm, low, high)
 
 
-def progress_of(seeds: list[SeedRun]) -> dict[int, list[dict[str, str]]]:
+def progress_of(seeds: list[SeedFolder]) -> dict[int, list[dict[str, str]]]:
     return {s.seed: s.progress() for s in seeds}

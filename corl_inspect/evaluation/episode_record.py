@@ -10,7 +10,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.plugin import read_signal
 from corl_inspect.rollout import Policy
 from corl_inspect.schema import EpisodeFigureSpec
-from corl_inspect.vector_env import make_env
+from corl_inspect.vector_env import ExperimentVectorEnv
 
 
 @dataclass
@@ -31,7 +31,7 @@ def record_episodes(experiment: Experiment, policy: Policy, episodes: list[int],
     """The first episode of each chosen copy, from the seeded starts that evaluation uses.
     Frame k is the state after k steps; its action is the one taken from it (zeros at the end)."""
     spec: EpisodeFigureSpec = experiment.report.episode
-    env = make_env(experiment, num_envs=max(episodes) + 1, seed=seed)
+    env = ExperimentVectorEnv(experiment, num_envs=max(episodes) + 1, seed=seed)
     chosen = np.array(episodes)
     obs, info = env.reset(seed=seed)
     frames = [_frame(info, env.pipeline.last_signals, spec, chosen)]

@@ -6,83 +6,50 @@ episode metric, and the outcome rates.
 """
 from __future__ import annotations
 
-import csv
 import json
-import logging
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from corl_inspect.evaluation.run_dir import MODULE_PATH, seed_runs
 from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.experiment import Experiment
+from corl_inspect.load import evaluation_experiment
+from corl_inspect.policy import load_policy
 from corl_inspect.rollout import first_episodes
-
-EVAL_DIR = "eval"
-
-
-def load_policy(checkpoint: Path):
-    """The checkpoint's policy module, as a numpy function (no Ray needed)."""
-    import torch
-    from ray.rllib.core.rl_module.rl_module import RLModule
-
-    from corl_inspect.training.policy import deterministic_policy
-
-    torch.set_num_threads(1)
-    for name in ("ray.rllib", "ray._common.deprecation"):  # a deprecation notice on every load
-        logging.getLogger(name).setLevel(logging.ERROR)
-    return deterministic_policy(RLModule.from_checkpoint(str((checkpoint / MODULE_PATH).resolve())))
-
-
-def evaluation_overrides(experiment: Experiment, extra: Sequence[str]) -> list[str]:
-    base = list(experiment.training.evaluation.overrides) if experiment.training else []
-    return base + list(extra)
-
-
-def episode_columns(experiment: Experiment) -> list[str]:
-    return ["return", "length", *experiment.metrics]
+from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder, write_csv, write_text
 
 
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),
                  seed: int | None = None, reps: int = 10_000,
                  printer: Callable[[str], None] = print) -> dict[str, Any]:
-    run_dir = Path(run_dir)
-    seeds = seed_runs(run_dir)
+    run = RunFolder(Path(run_dir))
+    seeds = run.seeds()
     chosen = {s.seed: s.checkpoint(checkpoint) for s in seeds}  # every checkpoint exists before anything runs
-    first = seeds[0].experiment()
-    start_seed = seed if seed is not None else (first.training.evaluation.seed if first.training else 0)
+    experiments = {s.seed: s.experiment() for s in seeds}
+    first = experiments[seeds[0].seed]
+    start_seed = seed if seed is not None else first.evaluation_seed
     rows: list[dict[str, Any]] = []
     started = time.perf_counter()
     for s in seeds:
-        experiment = s.experiment(evaluation_overrides(s.experiment(), overrides))
         t0 = time.perf_counter()
-        result = first_episodes(experiment, episodes, start_seed, load_policy(chosen[s.seed]))
+        result = first_episodes(evaluation_experiment(experiments[s.seed], overrides), episodes, start_seed,
+                                load_policy(chosen[s.seed]))
         for r in result:
             rows.append({"seed": s.seed, "episode": r.pop("copy"), "checkpoint": chosen[s.seed].name, **r})
-        printer(f"seed {s.seed}: {episodes} episodes from {chosen[s.seed].relative_to(run_dir)} "
+        printer(f"seed {s.seed}: {episodes} episodes from {chosen[s.seed].relative_to(run.path)} "
                 f"in {time.perf_counter() - t0:.1f} s")
-    out = run_dir / EVAL_DIR
-    out.mkdir(exist_ok=True)
-    write_csv(out / "episodes.csv", rows)
+    out = run.output_dir(EVAL_DIR)
+    write_csv(out / EPISODES_FILE, rows)
     summary = summarise(first, rows, reps=reps)
     summary.update({"episodes_per_seed": episodes, "seeds": [s.seed for s in seeds], "start_seed": start_seed,
-                    "checkpoint": checkpoint, "overrides": evaluation_overrides(first, overrides),
+                    "checkpoint": checkpoint, "overrides": [*first.evaluation_overrides, *overrides],
                     "seconds": round(time.perf_counter() - started, 1)})
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    (out / "summary.md").write_text(summary_markdown(first, summary))
-    printer(f"wrote {out / 'episodes.csv'}, {out / 'summary.md'} and {out / 'summary.json'}")
+    write_text(out / SUMMARY_JSON, json.dumps(summary, indent=1))
+    write_text(out / SUMMARY_MD, summary_markdown(summary))
+    printer(f"wrote {out / EPISODES_FILE}, {out / SUMMARY_MD} and {out / SUMMARY_JSON}")
     return summary
-
-
-def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_suffix(".tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)  # a half-written file never replaces a good one
 
 
 def summarise(experiment: Experiment, rows: list[dict[str, Any]], reps: int = 10_000) -> dict[str, Any]:
@@ -91,28 +58,27 @@ def summarise(experiment: Experiment, rows: list[dict[str, Any]], reps: int = 10
     episodes = sorted({r["episode"] for r in rows})
     index = {(r["seed"], r["episode"]): r for r in rows}
     metrics: dict[str, Any] = {}
-    for i, name in enumerate(episode_columns(experiment)):
+    for i, name in enumerate(experiment.episode_columns):
         matrix = np.array([[index[(s, e)][name] for e in episodes] for s in seeds], dtype=float)
-        label, scale = label_of(experiment, name)
-        estimate = iqm_interval(matrix, reps=reps, seed=i).scaled(scale)
-        metrics[name] = {"label": label, "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
-    outcomes = [c.key for c in experiment.section("dones")]
+        measure = experiment.measure(name)
+        estimate = iqm_interval(matrix, reps=reps, seed=i).scaled(measure.scale)
+        metrics[name] = {"label": measure.label, "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
+    outcomes = experiment.outcomes
     rates = {o: float(np.mean([r["outcome"] == o for r in rows])) for o in outcomes}
     per_seed = {str(s): {o: float(np.mean([index[(s, e)]["outcome"] == o for e in episodes])) for o in outcomes}
                 for s in seeds}
     return {"experiment": experiment.name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed}
 
 
-def label_of(experiment: Experiment, name: str) -> tuple[str, float]:
-    spec = experiment.data.get("metrics", {}).get(name, {})
-    defaults = {"return": "total reward", "length": "episode length [steps]"}
-    return spec.get("label") or defaults.get(name, name), float(spec.get("scale", 1.0))
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """summary.md: a title, then `summary_body`."""
+    return f"# Evaluation of {summary['experiment']}\n\n" + summary_body(summary)
 
 
-def summary_markdown(experiment: Experiment, summary: dict[str, Any]) -> str:
+def summary_body(summary: dict[str, Any]) -> str:
+    """What the evaluation was, the IQM table and the outcome rates (Markdown, no title)."""
     m = summary["metrics"]
-    lines = [f"# Evaluation of {summary['experiment']}", "",
-             f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
+    lines = [f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
              f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
              f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
              f"overrides: {', '.join(summary['overrides']) or 'none'}.",

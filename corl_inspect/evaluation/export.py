@@ -18,10 +18,8 @@ import torch
 from torch import nn
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.evaluation.evaluate import load_policy
-from corl_inspect.evaluation.run_dir import MODULE_PATH, seed_runs
-
-EXPORT_DIR = "export"
+from corl_inspect.policy import load_module, load_policy
+from corl_inspect.run_folder import EXPORT_DIR, RunFolder
 
 
 class PlainActor(nn.Module):
@@ -37,9 +35,7 @@ class PlainActor(nn.Module):
 
 
 def plain_actor(checkpoint: Path) -> PlainActor:
-    from ray.rllib.core.rl_module.rl_module import RLModule
-
-    module = RLModule.from_checkpoint(str((checkpoint / MODULE_PATH).resolve()))  # RLlib wants an absolute path
+    module = load_module(checkpoint)
     try:
         encoder = module.encoder.actor_encoder.net.mlp
         head = module.pi.net.mlp
@@ -58,15 +54,14 @@ def _copy(layer: nn.Module) -> nn.Module:
 
 
 def export_run(run_dir: Path, checkpoint: str = "final", printer: Callable[[str], None] = print) -> list[Path]:
-    run_dir = Path(run_dir)
-    seeds = seed_runs(run_dir)
+    run = RunFolder(Path(run_dir))
+    seeds = run.seeds()
     chosen = {s.seed: s.checkpoint(checkpoint) for s in seeds}
     written = []
     for s in seeds:
         actor = plain_actor(chosen[s.seed])
         obs_dim = actor.layers[0].in_features
-        out = run_dir / EXPORT_DIR / f"seed_{s.seed}"
-        out.mkdir(parents=True, exist_ok=True)
+        out = run.output_dir(f"{EXPORT_DIR}/seed_{s.seed}")
         example = torch.zeros(1, obs_dim)
         scripted = torch.jit.trace(actor, example)
         scripted.save(str(out / "actor.pt"))
@@ -76,7 +71,7 @@ def export_run(run_dir: Path, checkpoint: str = "final", printer: Callable[[str]
                               dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, dynamo=False)
         check = agreement(out, chosen[s.seed], obs_dim)
         (out / "actor.json").write_text(json.dumps({
-            "seed": s.seed, "checkpoint": str(chosen[s.seed].relative_to(run_dir)), "obs_dim": obs_dim,
+            "seed": s.seed, "checkpoint": str(chosen[s.seed].relative_to(run.path)), "obs_dim": obs_dim,
             "act_dim": actor.act_dim, "output": "deterministic action (Gaussian mean), before the actuators below",
             "actuators": s.experiment().to_plain()["env"]["actuators"],
             "max_abs_difference_to_checkpoint": check}, indent=1))

@@ -6,44 +6,39 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.curves import curve, progress_of
-from corl_inspect.evaluation.evaluate import EVAL_DIR, label_of
+from corl_inspect.evaluation.evaluate import summary_body
 from corl_inspect.evaluation.plots import plot_curves
-from corl_inspect.evaluation.run_dir import seed_runs
-
-REPORT_DIR = "report"
+from corl_inspect.experiment import Experiment
+from corl_inspect.run_folder import PROGRESS_SOURCES, REPORT_DIR, RunFolder, SeedFolder
 
 
 def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None] = print,
                  seed: int | None = None, episodes: tuple[int, ...] = (0,), animate: bool = True) -> Path:
-    run_dir = Path(run_dir)
-    seeds = seed_runs(run_dir)
+    run = RunFolder(Path(run_dir))
+    seeds = run.seeds()
     experiment = seeds[0].experiment()
-    out = run_dir / REPORT_DIR
-    out.mkdir(exist_ok=True)
+    out = run.output_dir(REPORT_DIR)
     progress = progress_of(seeds)
-    names = [*experiment.metrics, "return"]
     figures = []
-    for source, title in (("eval", "In-training evaluation (deterministic policy, fixed starts)"),
-                          ("train", "Training episodes")):
+    for source, title in PROGRESS_SOURCES.items():
         panels = []
-        for name in names:
-            label, scale = label_of(experiment, name)
-            panels.append((curve(progress, f"{source}/{name}", reps=reps), label, scale))
+        for name in experiment.reported_columns:
+            measure = experiment.measure(name)
+            panels.append((curve(progress, f"{source}/{name}", reps=reps), measure.label, measure.scale))
         if any(len(c.steps) for c, _, _ in panels):
             figures.append((title, plot_curves(panels, out / f"{source}_curves.png", f"{experiment.name}: {title}")))
-    curricula = list(experiment.training.curricula) if experiment.training else []
-    if curricula:
-        panels = [(curve(progress, f"curriculum/{c}", reps=reps), c, 1.0) for c in curricula]
+    if experiment.curricula:
+        panels = [(curve(progress, f"curriculum/{c}", reps=reps), c, 1.0) for c in experiment.curricula]
         figures.append(("Curricula", plot_curves(panels, out / "curricula.png", f"{experiment.name}: curricula",
                                                  columns=min(2, len(panels)))))
     figures += episode_figures(seeds, experiment, out, seed, episodes, animate)
-    lines = [f"# Report: {experiment.name}", "", f"Run folder `{run_dir.name}`, {len(seeds)} seed(s):", ""]
+    lines = [f"# Report: {experiment.name}", "", f"Run folder `{run.path.name}`, {len(seeds)} seed(s):", ""]
     lines += [f"- seed {s.seed}: {len(progress[s.seed])} iterations, "
               f"{int(float(progress[s.seed][-1]['env_steps'])) if progress[s.seed] else 0:,} env steps, "
               f"final checkpoint `{s.checkpoints()[-1].name if s.checkpoints() else 'none'}`" for s in seeds]
-    summary = run_dir / EVAL_DIR / "summary.md"
-    if summary.is_file():
-        lines += ["", "## Final evaluation", "", summary.read_text().split("\n", 2)[2].strip()]
+    summary = run.summary()
+    if summary is not None:
+        lines += ["", "## Final evaluation", "", summary_body(summary).strip()]
     else:
         lines += ["", "No final evaluation yet: `corl-inspect evaluate` writes one."]
     for title, path in figures:
@@ -55,11 +50,13 @@ def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None]
     return out / "report.md"
 
 
-def episode_figures(seeds, experiment, out: Path, seed: int | None, episodes, animate: bool):
+def episode_figures(seeds: list[SeedFolder], experiment: Experiment, out: Path, seed: int | None, episodes,
+                    animate: bool):
     """The episode figure (and animation) of chosen evaluation starts, with the final policy."""
     from corl_inspect.evaluation.episode_figure import episode_animation, episode_figure
     from corl_inspect.evaluation.episode_record import record_episodes
-    from corl_inspect.evaluation.evaluate import evaluation_overrides, load_policy
+    from corl_inspect.load import evaluation_experiment
+    from corl_inspect.policy import load_policy
 
     if experiment.report.episode is None:
         return []
@@ -69,9 +66,9 @@ def episode_figures(seeds, experiment, out: Path, seed: int | None, episodes, an
                               allowed=", ".join(str(s.seed) for s in seeds))
     if not run.checkpoints():
         return []
-    evaluation = run.experiment(evaluation_overrides(experiment, ()))
-    start_seed = experiment.training.evaluation.seed if experiment.training else 0
-    records = record_episodes(evaluation, load_policy(run.checkpoint("final")), list(episodes), start_seed)
+    evaluation = evaluation_experiment(run.experiment() if run is not seeds[0] else experiment)
+    records = record_episodes(evaluation, load_policy(run.checkpoint("final")), list(episodes),
+                              experiment.evaluation_seed)
     figures = []
     for r in records:
         stem = f"episode_seed{run.seed}_start{r.episode}"

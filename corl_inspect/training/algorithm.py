@@ -1,40 +1,38 @@
 """`ExperimentPPO`: RLlib's PPO plus what an experiment's `training:` section asks of a trial.
 
 The curricula run as an RLlib callback (`curriculum_callback.CurriculumCallback`); this class
-adds what callbacks cannot: the callback's state in every checkpoint (`curricula.json`) and its
-restoration, the env-step count and speed of each iteration, and the in-training evaluation of
+adds what callbacks cannot: the callback's state in every checkpoint (`run_folder`'s trainer
+state file) and its restoration, the env-step count and speed of each iteration, and the in-training evaluation of
 the deterministic policy on fixed, seeded starts, and the schedule of `algorithm.max_log_std`
 (the cap on the policy's noise, set on the learner's and every env runner's module before each
 iteration samples).
 """
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 from ray.rllib.algorithms.ppo import PPO
 from ray.rllib.core import DEFAULT_MODULE_ID
 
-from corl_inspect.load import evaluation_experiment, load_experiment
+from corl_inspect.load import evaluation_experiment
+from corl_inspect.policy import deterministic_policy
 from corl_inspect.rollout import first_episodes
+from corl_inspect.run_folder import read_trainer_state, write_trainer_state
 from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum_callback import CurriculumCallback
-from corl_inspect.training.policy import deterministic_policy
-
-CURRICULA_FILE = "curricula.json"
 
 
 class ExperimentPPO(PPO):
     def setup(self, config) -> None:
         torch.set_num_threads(1)  # with in-process sampling, torch's threads fight the env for cores
         rllib_env.register()
-        super().setup(config)
-        self.experiment = load_experiment(config.env_config["experiment"])
+        # before RLlib's setup, whose end runs the callbacks' on_algorithm_init, which read it
+        self.experiment = rllib_env.experiment_of(config.env_config)
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
         self._steps_before = 0  # env steps sampled before the current iteration
+        super().setup(config)
 
     @property
     def curriculum(self) -> CurriculumCallback:
@@ -75,20 +73,18 @@ class ExperimentPPO(PPO):
                                   deterministic_policy(self.get_module()))
         numeric = [k for k in episodes[0] if k not in ("copy", "outcome")]
         out = {k: float(np.mean([e[k] for e in episodes])) for k in numeric}
-        for outcome in sorted({c.key for c in self.experiment.section("dones")}):
+        for outcome in sorted(set(self.experiment.outcomes)):
             out[f"rate_{outcome}"] = float(np.mean([e["outcome"] == outcome for e in episodes]))
         return out
 
     def save_checkpoint(self, checkpoint_dir: str) -> None:
         super().save_checkpoint(checkpoint_dir)
-        state = {**self.curriculum.state(), "steps_before": self._steps_before,
-                 "iteration": self.iteration}
-        (Path(checkpoint_dir) / CURRICULA_FILE).write_text(json.dumps(state, indent=1))
+        write_trainer_state(checkpoint_dir, {**self.curriculum.state(), "steps_before": self._steps_before,
+                                             "iteration": self.iteration})
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:
         super().load_checkpoint(checkpoint_dir)
-        path = Path(checkpoint_dir) / CURRICULA_FILE
-        if path.is_file():
-            state = json.loads(path.read_text())
+        state = read_trainer_state(checkpoint_dir)
+        if state:
             self._steps_before = int(state.get("steps_before", 0))
             self.curriculum.restore(self, state)

@@ -8,17 +8,30 @@ from __future__ import annotations
 
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
+from corl_inspect.training.rllib_env import experiment_of
+
 
 class EpisodeMetrics(RLlibCallback):
+    def __init__(self) -> None:
+        super().__init__()
+        self._outcomes: tuple[str, ...] | None = None
+        self._curricula: dict[str, str] = {}  # curriculum name -> the metric it follows
+
+    def _learn_experiment(self, env_runner) -> None:
+        experiment = experiment_of(env_runner.config.env_config)
+        self._outcomes = experiment.outcomes
+        self._curricula = {name: c.metric for name, c in experiment.curricula.items()}
+
     def on_episode_end(self, *, episode, env_runner=None, metrics_logger=None, **kwargs) -> None:
         info = episode.get_infos(-1)
         if metrics_logger is None or "episode" not in info:
             return
-        env_config = env_runner.config.env_config
+        if self._outcomes is None:
+            self._learn_experiment(env_runner)
         for name, value in info["episode"].items():
             metrics_logger.log_value(("episode", name), float(value), reduce="mean")
-        for outcome in env_config.get("outcomes", ()):
+        for outcome in self._outcomes:
             metrics_logger.log_value(("outcome", outcome), float(info["outcome"] == outcome), reduce="mean")
-        for name, metric in env_config.get("curricula", {}).items():
+        for name, metric in self._curricula.items():
             metrics_logger.log_value(("curriculum_sums", name), float(info["episode"][metric]), reduce="sum")
             metrics_logger.log_value(("curriculum_counts", name), 1.0, reduce="sum")

@@ -11,10 +11,8 @@ import math
 
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
-from corl_inspect.load import load_experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum import ParameterCurriculum
-from corl_inspect.vector_env import make_env
 
 
 class CurriculumCallback(RLlibCallback):
@@ -24,11 +22,9 @@ class CurriculumCallback(RLlibCallback):
         self.steps_seen = 0
 
     def on_algorithm_init(self, *, algorithm, metrics_logger=None, **kwargs) -> None:
-        experiment = load_experiment(algorithm.config.env_config["experiment"])
-        specs = experiment.training.curricula if experiment.training else {}
-        probe = make_env(experiment, num_envs=1)
-        self.curricula = {name: ParameterCurriculum(spec, probe.get_parameter(spec.parameter))
-                          for name, spec in specs.items()}
+        experiment = algorithm.experiment  # set by ExperimentPPO.setup
+        self.curricula = {name: ParameterCurriculum(spec, experiment.parameter(spec.parameter))
+                          for name, spec in experiment.curricula.items()}
         self.push(algorithm)
 
     def push(self, algorithm) -> None:

@@ -10,7 +10,6 @@ from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.load import evaluation_experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
 from corl_inspect.training.curriculum_callback import CurriculumCallback
@@ -23,8 +22,6 @@ def env_config(experiment: Experiment, parameters: dict[str, float] | None = Non
         "experiment": experiment.to_plain(),
         "info": "episode",  # RLlib reads only outcomes and finished episodes from info
         "parameters": dict(parameters or {}),
-        "outcomes": [c.key for c in experiment.section("dones")],
-        "curricula": {name: c.metric for name, c in experiment.training.curricula.items()} if experiment.training else {},
     }
 
 
@@ -32,8 +29,6 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
     """The PPO configuration of the experiment, checked by RLlib (bad pass-through keys included)."""
     if experiment.algorithm is None:
         raise ExperimentError("the experiment has no algorithm: section", key="algorithm")
-    if experiment.training is not None:
-        evaluation_experiment(experiment)  # its overrides are valid
     a = experiment.algorithm
     config = (
         PPOConfig()

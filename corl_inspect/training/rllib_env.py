@@ -2,21 +2,36 @@
 
 `env_config` carries the resolved experiment (so remote workers need no files) and the current
 values of run-time parameters (so a rebuilt runner starts from the curriculum's value).
+`experiment_of(env_config)` loads that experiment once per process: the trainer, the curriculum
+and every env built in the same process share one immutable `Experiment`.
 """
 from __future__ import annotations
 
+import json
+from functools import lru_cache
 from typing import Any
 
 from ray.tune.registry import register_env
 
+from corl_inspect.experiment import Experiment
 from corl_inspect.load import load_experiment
 from corl_inspect.vector_env import ExperimentVectorEnv
 
 ENV_NAME = "corl_inspect_vector_env"
 
 
+@lru_cache(maxsize=8)
+def _load_resolved(text: str) -> Experiment:
+    return load_experiment(json.loads(text))
+
+
+def experiment_of(env_config: dict[str, Any]) -> Experiment:
+    """The experiment an env_config carries, loaded (and checked) once per process and content."""
+    return _load_resolved(json.dumps(env_config["experiment"]))
+
+
 def create_env(env_config: dict[str, Any]) -> ExperimentVectorEnv:
-    env = ExperimentVectorEnv(load_experiment(env_config["experiment"]), num_envs=int(env_config.get("num_envs", 1)),
+    env = ExperimentVectorEnv(experiment_of(env_config), num_envs=int(env_config.get("num_envs", 1)),
                               info=env_config.get("info", "full"))
     for path, value in env_config.get("parameters", {}).items():
         env.set_parameter(path, value)

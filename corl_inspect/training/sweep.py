@@ -15,7 +15,8 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.training.progress import PROGRESS_FILE, RunRecorder, seed_of
+from corl_inspect.run_folder import PROGRESS_FILE, RunFolder
+from corl_inspect.training.progress import RunRecorder, seed_of
 
 QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
              "RAY_AIR_NEW_OUTPUT": "0", "RAY_DEDUP_LOGS": "0", "PYTHONWARNINGS": "ignore::DeprecationWarning"}
@@ -34,10 +35,6 @@ class SeedResult:
 def trial_cpus(experiment: Experiment) -> int:
     """CPUs one trial asks Ray for: the trial's own process plus one per remote env runner."""
     return 1 + experiment.algorithm.num_env_runners
-
-
-def run_folder(experiment: Experiment, output: Path) -> Path:
-    return Path(output).resolve() / experiment.name
 
 
 def _init_ray(address: str | None, quiet: bool) -> None:
@@ -72,7 +69,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         raise ExperimentError("training needs the algorithm: and training: sections", key="training")
     training = experiment.training
     config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
-    folder = run_folder(experiment, output)
+    folder = RunFolder.of(output, experiment.name).path
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
                               allowed="the --output and experiment of an earlier run")
@@ -103,7 +100,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         name=experiment.name,
         storage_path=str(folder.parent),
         stop={"env_steps_total": training.timesteps},
-        # no num_to_keep: Tune's pruning races its own snapshots (see progress.prune_checkpoints)
+        # no num_to_keep: Tune's pruning races its own snapshots (see SeedFolder.prune_checkpoints)
         checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
         failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),

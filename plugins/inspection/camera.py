@@ -8,6 +8,7 @@ from gymnasium import spaces
 from pydantic import Field, model_validator
 
 from corl_inspect.plugin import BuildContext, Params, Sensor, Signals
+from plugins.inspection.chief import SphericalChief
 from plugins.inspection.geometry import in_view
 from plugins.inspection.illumination import binary_lit, blinn_phong_usable
 
@@ -64,15 +65,14 @@ class InspectionCamera(Sensor):
 
     name = "inspection_camera"
     Params = CameraParams
+    simulator_interface = SphericalChief
 
     def __init__(self, params: CameraParams, context: BuildContext) -> None:
         super().__init__(params, context)
-        sim = context.simulator
-        if not hasattr(sim, "points"):
-            raise ValueError(f"the simulator {sim.name!r} has no inspection points")
+        sim: SphericalChief = context.simulator
         self._points, self._radius, self._sun_distance = sim.points, sim.chief_radius, sim.sun_distance
         self._inspected = np.zeros((context.num_envs, len(self._points)), dtype=bool)
-        self._paid = np.zeros(context.num_envs)
+        self._rewarded_count = np.zeros(context.num_envs)  # inspected count the reward has paid for
         self._points_view = np.broadcast_to(self._points, (context.num_envs, *self._points.shape))  # no copy
 
     def output_spaces(self) -> dict[str, spaces.Box]:
@@ -110,8 +110,8 @@ class InspectionCamera(Sensor):
         candidates &= binary_lit(self._points, sun_dirs, self._radius, self._sun_distance)
         self._inspected |= self.usable(positions, sun_dirs, candidates)
         count = self._inspected.sum(axis=1).astype(np.float64)
-        new_points = count - self._paid
-        self._paid = np.where(started, 0.0, count)
+        new_points = count - self._rewarded_count
+        self._rewarded_count = np.where(started, 0.0, count)
         n = len(self._points)
         return {
             "points": self._points_view,

@@ -6,6 +6,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Params, Sensor, Signals
+from plugins.inspection.chief import SphericalChief
 from plugins.inspection.clustering_kernel import largest_cluster_direction_compiled
 
 
@@ -24,6 +25,7 @@ class UninspectedCluster(Sensor):
 
     name = "uninspected_cluster"
     Params = ClusterParams
+    simulator_interface = SphericalChief
 
     def __init__(self, params: ClusterParams, context: BuildContext) -> None:
         super().__init__(params, context)
@@ -31,8 +33,9 @@ class UninspectedCluster(Sensor):
         self._direction = np.zeros((context.num_envs, 3))
         self._count = np.full(context.num_envs, -1.0)
 
-    def inputs(self) -> dict[str, str]:
-        return {"camera": f"{self.params.camera}.inspected"}
+    @classmethod
+    def inputs(cls, params: ClusterParams) -> dict[str, str]:
+        return {"camera": f"{params.camera}.inspected"}
 
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"direction": spaces.Box(-1.0, 1.0, (3,), np.float64)}

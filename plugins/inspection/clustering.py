@@ -3,6 +3,9 @@
 Each row of a mask (S, N) is its own k-means problem with `k = ceil(n_uninspected / size)`
 clusters; all rows run together, padded to the largest k. Lloyd's algorithm starts from
 uninspected points spread evenly by index, so the answer depends only on the set of points.
+
+Used by the tests only: this is the readable reference that the compiled kernel the sensor runs
+(`clustering_kernel`) is held to, and that the scikit-learn comparison checks.
 """
 from __future__ import annotations
 

@@ -41,7 +41,10 @@ def cw_step(states: np.ndarray, controls: np.ndarray, ad: np.ndarray, bd: np.nda
 
 
 def cw_free_motion(state0: np.ndarray, mean_motion: float, t: float) -> np.ndarray:
-    """Closed-form unforced CW solution (the classical state-transition matrix) at time `t` (s)."""
+    """Closed-form unforced CW solution (the classical state-transition matrix) at time `t` (s).
+
+    Used by the tests only, as the independent reference the exact step is held to; the
+    simulator steps with `cw_step`."""
     n = mean_motion
     s, c = np.sin(n * t), np.cos(n * t)
     phi = np.array(

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from corl_inspect.plugin import ReadsSource, BuildContext, ComponentKey, Done, Params, SignalRef, Signals, read_signal
+from corl_inspect.plugin import BuildContext, ComponentKey, Done, Params, ReadsSource, SignalRef, Signals, read_signal
+from plugins.inspection.chief import SphericalChief
 
 
 class CrashParams(Params):
@@ -18,6 +19,7 @@ class Crash(ReadsSource, Done):
     name = "crash"
     Params = CrashParams
     tunable = ("buffer",)
+    simulator_interface = SphericalChief
 
     def __init__(self, params: CrashParams, context: BuildContext) -> None:
         super().__init__(params, context)
@@ -53,8 +55,9 @@ class AllInspected(Done):
     name = "all_inspected"
     Params = AllInspectedParams
 
-    def inputs(self) -> dict[str, str]:
-        return {"camera": f"{self.params.camera}.remaining"}
+    @classmethod
+    def inputs(cls, params: AllInspectedParams) -> dict[str, str]:
+        return {"camera": f"{params.camera}.remaining"}
 
     def check(self, signals: Signals) -> np.ndarray:
         return signals[self.params.camera]["remaining"] == 0

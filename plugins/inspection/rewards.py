@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from corl_inspect.plugin import ReadsSource, Params, Reward, SignalRef, Signals, read_signal
+from corl_inspect.plugin import Params, ReadsSource, Reward, SignalRef, Signals, read_signal
 
 
 class ObservedPointsParams(Params):

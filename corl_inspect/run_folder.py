@@ -1,0 +1,222 @@
+"""A run folder on disk: the one module that knows its files and the order of its checkpoints.
+
+    RUN/<experiment>/                      `RunFolder`
+        seed_<s>/                          `SeedFolder`, one per seed (a Tune trial)
+            experiment.yaml                the resolved experiment, training.seeds = [s]
+            run_info.json                  git revision, versions, command, host
+            progress.csv                   one row per training iteration (`progress_columns`)
+            checkpoint_<i>/                RLlib's checkpoint, plus
+                curricula.json             the trainer's own state: curricula, env steps, iteration
+        eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`)
+        report/  report.md and figures                     (`corl-inspect report`)
+        export/seed_<s>/  actor.pt, actor.onnx, actor.json (`corl-inspect export`)
+
+Training writes through it (`training.progress`, `training.algorithm`), evaluation reads
+through it. Everything is found relative to the run folder, so a run made on another machine or
+a cluster and copied here works the same. Files are replaced atomically: a half-written file
+never replaces a good one.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import re
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import Experiment
+from corl_inspect.load import load_experiment
+from corl_inspect.yaml_loader import apply_override
+
+EXPERIMENT_FILE = "experiment.yaml"
+RUN_INFO_FILE = "run_info.json"
+PROGRESS_FILE = "progress.csv"
+TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
+MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
+EVAL_DIR, REPORT_DIR, EXPORT_DIR = "eval", "report", "export"
+EPISODES_FILE, SUMMARY_JSON, SUMMARY_MD = "episodes.csv", "summary.json", "summary.md"
+
+# progress.csv's curve columns are `<source>/<episode column>`: the sources and their titles
+PROGRESS_SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
+PROGRESS_HEAD = ["iteration", "env_steps", "wall_s", "env_steps_per_s"]
+SAFE_AGE_S = 120.0  # far longer than Tune's experiment snapshots can lag behind the checkpoints
+
+
+def progress_columns(experiment: Experiment) -> list[str]:
+    """The columns of progress.csv for this experiment, in order."""
+    schedules = ["schedule/log_std_cap"] if experiment.algorithm and experiment.algorithm.max_log_std else []
+    per_source = [[f"{source}/{k}" for k in experiment.episode_columns]
+                  + [f"{source}/rate_{o}" for o in experiment.outcomes] for source in ("train", "eval")]
+    return PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0] + per_source[1]
+
+
+def checkpoint_index(path: Path) -> int:
+    """The iteration number in a checkpoint folder's name (checkpoint_000012 -> 12): the one order."""
+    return int(re.sub(r"\D", "", path.name) or 0)
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write a file so that it is either the old one or the whole new one, never half."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]], columns: Iterable[str] | None = None) -> Path:
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(columns if columns is not None else rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
+    return path
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+@dataclass(frozen=True)
+class SeedFolder:
+    seed: int
+    folder: Path
+
+    @property
+    def experiment_file(self) -> Path:
+        return self.folder / EXPERIMENT_FILE
+
+    def experiment(self, overrides=()) -> Experiment:
+        return load_experiment(self.experiment_file, overrides)
+
+    # --- written by training --------------------------------------------------------------------
+    def write_start(self, experiment: Experiment, run_info: dict[str, Any]) -> None:
+        """The resolved experiment with `training.seeds = [seed]`, and how the run was made."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        data, _ = apply_override(experiment.to_plain(), {}, f"training.seeds=[{self.seed}]")
+        write_text(self.experiment_file, Experiment.to_yaml_data(data))
+        write_text(self.folder / RUN_INFO_FILE, json.dumps(run_info, indent=1))
+
+    def restart_progress(self, columns: list[str], from_iteration: int) -> None:
+        """Keep the progress rows before `from_iteration` (a resumed run restarts there), under `columns`."""
+        keep = [r for r in self.progress() if int(r["iteration"]) < from_iteration]
+        write_csv(self.folder / PROGRESS_FILE, keep, columns)
+
+    def append_progress(self, columns: list[str], row: dict[str, Any]) -> None:
+        with (self.folder / PROGRESS_FILE).open("a", newline="") as f:
+            csv.DictWriter(f, fieldnames=columns).writerow(row)
+
+    def prune_checkpoints(self, keep: int, safe_age_s: float = SAFE_AGE_S) -> list[Path]:
+        """Delete all but the newest `keep` (>= 1) checkpoints; returns what was deleted.
+
+        Tune's own pruning (`CheckpointConfig(num_to_keep)`) can delete the checkpoint that its last
+        saved experiment snapshot still names, so a run killed at that moment cannot resume. Here an
+        old checkpoint goes only once a newer one has existed for `safe_age_s` seconds, by when every
+        snapshot names a newer one. `safe_age_s=0` when the run has finished.
+        """
+        found = sorted((p for p in self.folder.glob("checkpoint_*") if p.is_dir()), key=checkpoint_index)
+        now, deleted = time.time(), []
+        for k, old in enumerate(found[:-keep]):
+            if any(now - p.stat().st_mtime >= safe_age_s for p in found[k + 1:]):
+                shutil.rmtree(old, ignore_errors=True)
+                deleted.append(old)
+        return deleted
+
+    # --- read by evaluation -----------------------------------------------------------------------
+    def progress(self) -> list[dict[str, str]]:
+        return read_csv(self.folder / PROGRESS_FILE)
+
+    def checkpoints(self) -> list[Path]:
+        """Complete checkpoints (with a policy module inside), oldest first."""
+        found = [p for p in self.folder.glob("checkpoint_*") if (p / MODULE_PATH).is_dir()]
+        return sorted(found, key=checkpoint_index)
+
+    def checkpoint(self, which: str = "final") -> Path:
+        """`final` (the newest), `best` (highest in-training evaluation return among those kept)
+        or a path (absolute, or relative to the seed folder)."""
+        if which not in ("final", "best"):
+            path = Path(which)
+            path = path if path.is_absolute() else self.folder / path
+            if not (path / MODULE_PATH).is_dir():
+                raise ExperimentError("not a checkpoint (no policy module inside)", key="--checkpoint",
+                                      given=str(path), allowed="final, best, or a checkpoint_* folder")
+            return path
+        kept = self.checkpoints()
+        if not kept:
+            raise ExperimentError(f"seed {self.seed} has no checkpoint", given=str(self.folder),
+                                  allowed="a seed folder with checkpoint_* folders (training writes them)")
+        if which == "final":
+            return kept[-1]
+        scores = {int(r["iteration"]): float(r["eval/return"]) for r in self.progress() if r.get("eval/return")}
+        if not scores:
+            raise ExperimentError(f"seed {self.seed}: no in-training evaluation to pick the best checkpoint by",
+                                  key="--checkpoint", given="best", allowed="final or a path")
+
+        def score(checkpoint: Path) -> float:
+            iteration = int(read_trainer_state(checkpoint).get("iteration", 0))
+            earlier = [i for i in scores if i <= iteration]
+            return scores[max(earlier)] if earlier else float("-inf")
+
+        return max(kept, key=score)
+
+
+def write_trainer_state(checkpoint_dir: Path, state: dict[str, Any]) -> None:
+    write_text(Path(checkpoint_dir) / TRAINER_STATE_FILE, json.dumps(state, indent=1))
+
+
+def read_trainer_state(checkpoint_dir: Path) -> dict[str, Any]:
+    """The trainer's state saved in a checkpoint; {} for a checkpoint without one."""
+    path = Path(checkpoint_dir) / TRAINER_STATE_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def seed_folder(run_dir: Path, seed: int) -> SeedFolder:
+    return SeedFolder(seed, Path(run_dir) / f"seed_{seed}")
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    path: Path
+
+    @classmethod
+    def of(cls, output: Path, experiment_name: str) -> "RunFolder":
+        """Where `train --output OUTPUT` puts an experiment's run."""
+        return cls(Path(output).resolve() / experiment_name)
+
+    def seeds(self) -> list[SeedFolder]:
+        """The seed folders (`seed_<s>/experiment.yaml`), by seed; an error if there are none."""
+        if not self.path.is_dir():
+            raise ExperimentError("run folder not found", given=str(self.path),
+                                  allowed="a folder written by corl-inspect train")
+        seeds = []
+        for folder in self.path.glob("seed_*"):
+            match = re.fullmatch(r"seed_(\d+)", folder.name)
+            if match and (folder / EXPERIMENT_FILE).is_file():
+                seeds.append(SeedFolder(int(match.group(1)), folder))
+        if not seeds:
+            raise ExperimentError(f"not a run folder: no seed_<s>/{EXPERIMENT_FILE} inside", given=str(self.path),
+                                  allowed="RUNS/<experiment> as written by corl-inspect train")
+        return sorted(seeds, key=lambda s: s.seed)
+
+    def output_dir(self, name: str) -> Path:
+        """eval/, report/ or export/, made if missing."""
+        folder = self.path / name
+        folder.mkdir(parents=True, exist_ok=True)
+        return folder
+
+    def summary(self) -> dict[str, Any] | None:
+        """The final evaluation's summary.json, or None before `evaluate` ran."""
+        path = self.path / EVAL_DIR / SUMMARY_JSON
+        return json.loads(path.read_text()) if path.is_file() else None
+
+
+def seed_runs(run_dir: Path) -> list[SeedFolder]:
+    """The seed folders of a run folder, by seed."""
+    return RunFolder(Path(run_dir)).seeds()

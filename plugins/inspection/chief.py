@@ -1,0 +1,19 @@
+"""What the inspection plugins read from the simulator they run on, declared once.
+
+Assembly checks a simulator against it before building a camera, a cluster sensor or a crash
+check (`Plugin.simulator_interface`), so a simulator without a chief is one clear error naming
+the plugin, not an AttributeError at the first step.
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+
+class SphericalChief(Protocol):
+    """A spherical chief at the origin with inspection points on its surface, lit by a distant Sun."""
+
+    points: np.ndarray  # (N, 3) inspection points on the chief's surface, m
+    chief_radius: float  # m
+    sun_distance: float  # m, the length of the shadow rays cast toward the Sun
