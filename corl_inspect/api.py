@@ -1,4 +1,4 @@
-"""The public entry points that take an experiment file: a path (or several) or a loaded experiment."""
+"""The public entry points that take an experiment: a file's path or a loaded `Experiment`."""
 from __future__ import annotations
 
 from pathlib import Path

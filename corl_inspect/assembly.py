@@ -13,7 +13,7 @@ from gymnasium import spaces
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Component, Experiment
 from corl_inspect.pipeline import KeyedPlugin, Pipeline
-from corl_inspect.plugin import BuildContext, Plugin, missing_members
+from corl_inspect.plugin import FILTER_FIELDS, BuildContext, Plugin, missing_members
 from corl_inspect.schema import SECTION_KINDS
 
 STEP_SPACE = spaces.Box(0, np.iinfo(np.int64).max, (), np.int64)  # signals["episode"]["step"]
@@ -56,11 +56,28 @@ def _check_reads(component: Component, context: BuildContext, experiment: Experi
         _check_signal(ref, [*component.path.split("."), param], context, experiment)
 
 
+def _filter_spaces(plugin, component: Component, context: BuildContext, experiment: Experiment):
+    """A filter guards controls that actuators provide, and publishes them with its two fields."""
+    provided = {name: (source, space) for source in (c.key for c in experiment.section("actuators"))
+                for name, space in context.signal_spaces[source].items()}
+    outputs = plugin.output_spaces()
+    for name in plugin.filtered_controls():
+        if name not in provided:
+            raise experiment.error([*component.path.split("."), "plugin"],
+                                   f"{plugin.name} filters the control {name!r}, which no actuator provides",
+                                   given=name, allowed=", ".join(provided) or "none")
+    missing = [f for f in (*plugin.filtered_controls(), *FILTER_FIELDS) if f not in outputs]
+    if missing:
+        raise experiment.error(component.path.split("."), f"{plugin.name} does not output {', '.join(missing)}",
+                               allowed="its filtered controls, " + " and ".join(FILTER_FIELDS))
+    return outputs
+
+
 def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") -> Pipeline:
     """Build every plugin for `num_envs` copies and wire them into a pipeline."""
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
-    context = BuildContext(num_envs=num_envs)
+    context = BuildContext(num_envs=num_envs, configured=experiment.configured)
     simulator = _build(experiment.simulator, context, experiment)
     context.simulator = simulator
     context.signal_spaces["sim"] = simulator.state_spaces()
@@ -74,6 +91,8 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
             plugin = _build(component, context, experiment)
             if section == "actuators":
                 context.signal_spaces[component.key] = plugin.control_spaces()
+            elif section == "filters":
+                context.signal_spaces[component.key] = _filter_spaces(plugin, component, context, experiment)
             elif section == "sensors":
                 context.signal_spaces[component.key] = plugin.output_spaces()
             sections[section].append(KeyedPlugin(component.key, plugin))

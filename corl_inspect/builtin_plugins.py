@@ -1,5 +1,5 @@
 """Domain-free plugins every experiment may use: copy a state, scale a signal, a time limit,
-a reward paid when a done fires."""
+a reward paid when a done fires, a reward proportional to a signal."""
 from __future__ import annotations
 
 from typing import Literal, Union
@@ -122,4 +122,27 @@ class DoneReward(Reward):
         return np.where(dones[self.params.done], self.params.value, 0.0)
 
 
-PLUGINS = (SimState, Scaled, MaxSteps, DoneReward)
+class WeightedSignalParams(Params):
+    source: SignalRef = Field(description="an (E,) signal, e.g. a filter's intervened or correction")
+    weight: float = Field(description="reward per unit of the signal, each step (negative: a penalty)")
+
+
+class WeightedSignal(ReadsSource, Reward):
+    """`weight * signal` each step (a penalty on a safety filter's interventions, for example)."""
+
+    name = "weighted_signal"
+    Params = WeightedSignalParams
+    tunable = ("weight",)
+
+    def __init__(self, params: WeightedSignalParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        source, field = params.source.split(".", 1)
+        if context.signal_spaces[source][field].shape != ():
+            raise ValueError(f"{params.source} is not one number per copy (shape "
+                             f"{context.signal_spaces[source][field].shape})")
+
+    def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
+        return self.params.weight * read_signal(signals, self.params.source).astype(np.float64)
+
+
+PLUGINS = (SimState, Scaled, MaxSteps, DoneReward, WeightedSignal)

@@ -18,7 +18,8 @@ from corl_inspect.errors import ExperimentError, key_path
 from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import (
-    IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, ExperimentSpec, MetricSpec, ReportSpec, split_parameter_path,
+    IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, SOURCE_SECTIONS, ExperimentSpec, MetricSpec, ReportSpec,
+    split_parameter_path,
 )
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 from corl_inspect.yaml_loader import Origins, apply_override, leaf_paths, load_yaml, origin_of
@@ -42,12 +43,11 @@ class Component:
 class Measure:
     """How tables and figures show one episode column: its label (with the unit) and a factor."""
 
-    name: str
     label: str
     scale: float = 1.0
 
 
-EPISODE_BASICS = {"return": Measure("return", "total reward"), "length": Measure("length", "episode length [steps]")}
+EPISODE_TOTALS = {"return": Measure("total reward"), "length": Measure("episode length [steps]")}  # beside the metrics
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class Experiment:
     @property
     def episode_columns(self) -> tuple[str, ...]:
         """What every finished episode reports: return, length (steps) and each metric."""
-        return ("return", "length", *self.metrics)
+        return (*EPISODE_TOTALS, *self.metrics)
 
     @property
     def reported_columns(self) -> tuple[str, ...]:
@@ -91,8 +91,8 @@ class Experiment:
         """Label and scale of an episode column (a metric's own, or the defaults of return and length)."""
         if name in self.metrics:
             spec = self.metrics[name]
-            return Measure(name, spec.label or name, spec.scale)
-        return EPISODE_BASICS.get(name, Measure(name, name))
+            return Measure(spec.label or name, spec.scale)
+        return EPISODE_TOTALS.get(name, Measure(name))
 
     @property
     def curricula(self) -> Mapping[str, Any]:
@@ -112,14 +112,19 @@ class Experiment:
     def parameter(self, path: str) -> Any:
         """The configured value of `SECTION.NAME.PARAM`, e.g. the start of a curriculum."""
         section, key, param = split_parameter_path(path)
-        found = {c.key: c for c in self.section(section)}
-        if key not in found:
-            raise ExperimentError(f"no {section} entry of this name", key=path, given=key, allowed=", ".join(found))
-        params = found[key].params
+        name, params = self.configured(section, key)
         if param not in type(params).model_fields:
-            raise ExperimentError(f"{found[key].plugin.name} has no such parameter", key=path, given=param,
+            raise ExperimentError(f"{name} has no such parameter", key=path, given=param,
                                   allowed=", ".join(type(params).model_fields))
         return getattr(params, param)
+
+    def configured(self, section: str, key: str) -> tuple[str, Params]:
+        """The plugin name and checked parameters of the component `key` of `section`."""
+        found = {c.key: c for c in self.section(section)}
+        if key not in found:
+            raise ExperimentError(f"no {section} entry of this name", key=f"env.{section}.{key}", given=key,
+                                  allowed=", ".join(found) or "none")
+        return found[key].plugin.name, found[key].params
 
     def error(self, loc: Sequence, problem: str, **details: Any) -> ExperimentError:
         """An error about key path `loc`, naming the file (or override) that set it."""
@@ -138,9 +143,12 @@ class Experiment:
         return yaml.safe_dump(_plain(data), sort_keys=False)
 
 
-def resolved_data(data: Mapping[str, Any], overrides: Sequence[str]) -> tuple[dict, Origins]:
+def resolved_data(data: Mapping[str, Any], overrides: Sequence[str], origins: Origins | None = None
+                  ) -> tuple[dict, Origins]:
+    """Resolved content plus overrides; `origins` (where each key came from) default to a placeholder."""
     plain = _plain(data)
-    origins = {p: f"<resolved experiment {plain.get('name', '')}>" for p in leaf_paths(plain)}
+    placeholder = f"<resolved experiment {plain.get('name', '')}>"
+    origins = dict(origins) if origins else {p: placeholder for p in leaf_paths(plain)}
     for text in overrides:
         plain, origins = apply_override(plain, origins, text)
     return plain, origins
@@ -174,7 +182,7 @@ def _component(section: str, key: str, raw: Any, registry: Registry, origins: Or
     if section != "simulator" and not (isinstance(key, str) and re.fullmatch(IDENTIFIER, key)):
         raise ExperimentError("component names must be identifiers", file=file, key=key_path(loc), given=key,
                               allowed="letters, digits and _, not starting with a digit")
-    if section in ("actuators", "sensors") and key in RESERVED_SOURCES:
+    if section in SOURCE_SECTIONS and key in RESERVED_SOURCES:
         raise ExperimentError("this name is reserved for a built-in signal source", file=file, key=key_path(loc),
                               given=key, allowed=f"any identifier but {', '.join(RESERVED_SOURCES)}")
     if not isinstance(raw, dict) or "plugin" not in raw:
@@ -196,13 +204,14 @@ def _component(section: str, key: str, raw: Any, registry: Registry, origins: Or
 Source = str | Path | Sequence[str | Path] | Mapping[str, Any]
 
 
-def read_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
+def read_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origins | None = None) -> Experiment:
     """Read one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides,
     and check the file's shape and every plugin's parameters (references between plugins are
     checked by `corl_inspect.load.load_experiment`). `paths` may also be the resolved content
-    of an experiment (`Experiment.data`), e.g. on a remote worker without the files."""
+    of an experiment (`Experiment.data`, with its `origins` if known, so errors still name the
+    file), e.g. on a remote worker without the files."""
     if isinstance(paths, Mapping):
-        data, origins = resolved_data(paths, overrides)
+        data, origins = resolved_data(paths, overrides, origins)
     else:
         path_list = [paths] if isinstance(paths, (str, Path)) else list(paths)
         data, origins = load_yaml(path_list, list(overrides))
@@ -218,10 +227,44 @@ def read_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
     for section in SECTION_KINDS:
         entries = getattr(env, section)
         components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
-    for name, metric in spec.metrics.items():
-        if metric.info not in env.info:
+    _check_unique_sources(components, origins)
+    info, metrics = dict(env.info), dict(spec.metrics)
+    for name, metric in metrics.items():
+        if metric.info not in info:
             raise ExperimentError("a metric reads an info key that env.info does not define",
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
-                                  given=metric.info, allowed=", ".join(env.info) or "none")
-    return Experiment(spec.name, data, origins, registry, components, dict(env.info), dict(spec.metrics),
+                                  given=metric.info, allowed=", ".join(info) or "none")
+    for component in components["filters"]:
+        _add_filter_logs(component, info, metrics, origins)
+    return Experiment(spec.name, data, origins, registry, components, info, metrics,
                       spec.algorithm, spec.training, spec.report)
+
+
+def _check_unique_sources(components: Mapping[str, tuple[Component, ...]], origins: Origins) -> None:
+    """Actuator, filter and sensor keys name signal sources: one key, one source."""
+    seen: dict[str, str] = {}
+    for section in SOURCE_SECTIONS:
+        for c in components[section]:
+            if c.key in seen:
+                raise ExperimentError("two components name the same signal source", file=origin_of(origins, (
+                    "env", section, c.key)), key=c.path, given=c.key, allowed=f"a key other than those of {seen[c.key]}")
+            seen[c.key] = c.path
+
+
+def _add_filter_logs(component: Component, info: dict[str, str], metrics: dict[str, MetricSpec],
+                     origins: Origins) -> None:
+    """Every filter's interventions and corrections, in each step's info and as episode metrics."""
+    key = component.key
+    label = component.plugin.correction_label
+    added_info = {f"{key}_intervened": f"{key}.intervened", f"{key}_correction": f"{key}.correction"}
+    added_metrics = {
+        f"{key}_interventions": MetricSpec(info=f"{key}_intervened", reduce="sum", label=f"{key}: interventions"),
+        f"{key}_correction": MetricSpec(info=f"{key}_correction", reduce="sum", label=f"{key}: {label}"),
+    }
+    for names, table, where in ((added_info, info, "env.info"), (added_metrics, metrics, "metrics")):
+        clash = [n for n in names if n in table]
+        if clash:
+            raise ExperimentError(f"the filter {key!r} logs under these names itself", file=origin_of(
+                origins, (*where.split("."), clash[0])), key=f"{where}.{clash[0]}", given=clash[0],
+                allowed=f"a name other than {', '.join(names)}")
+        table.update(names)

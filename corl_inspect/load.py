@@ -69,6 +69,6 @@ def _check_report(experiment: Experiment, pipeline: Pipeline) -> None:
 def evaluation_experiment(experiment: Experiment, extra: Sequence[str] = ()) -> Experiment:
     """The experiment as evaluation runs it: `training.evaluation.overrides` (e.g. delta-V weight
     0.1), then `extra` overrides, applied and checked."""
-    evaluation = read_experiment(experiment.data, [*experiment.evaluation_overrides, *extra])
+    evaluation = read_experiment(experiment.data, [*experiment.evaluation_overrides, *extra], experiment.origins)
     assemble(evaluation, num_envs=1)
     return evaluation

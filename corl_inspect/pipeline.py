@@ -1,8 +1,8 @@
 """One batched step of an assembled environment, as a short pipeline over plugins.
 
-    actions -> _act (actuators) -> _move (simulator.step, then simulator.reset where a copy
-    restarts) -> _measure (sensors) -> _end_flags (dones) -> _rewards -> _outcomes
-    -> _observation -> _info
+    actions -> _act (actuators) -> _filter (safety filters) -> _move (simulator.step, then
+    simulator.reset where a copy restarts) -> _measure (sensors) -> _end_flags (dones)
+    -> _rewards -> _outcomes -> _observation -> _info
 
 Autoreset is gymnasium's NEXT_STEP mode: the step after a copy's episode ended resets that copy
 (its action is ignored, its reward is 0, it is neither terminated nor truncated), so `reset` and
@@ -49,7 +49,7 @@ class Pipeline:
         if info_level not in INFO_LEVELS:
             raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
         self.num_envs, self.simulator, self.sections = num_envs, simulator, dict(sections)
-        self.actuators, self.sensors = sections["actuators"], sections["sensors"]
+        self.actuators, self.filters, self.sensors = sections["actuators"], sections["filters"], sections["sensors"]
         self.observations, self.dones, self.rewards = sections["observation"], sections["dones"], sections["rewards"]
         self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
         # what every step needs, computed once
@@ -72,6 +72,7 @@ class Pipeline:
         """Start a new episode in every copy. Returns (obs, info)."""
         started = self._all
         signals = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
+        self._filter(signals, idle=True)
         self.simulator.reset(started, rng, options)
         self.steps[:] = 0
         obs, _, _, _, info = self._after_motion(started, signals)
@@ -84,7 +85,7 @@ class Pipeline:
         if started.any():
             actions = np.where(started[:, None], 0.0, actions)
         signals = self._act(actions)
-        self._move(signals, started, rng)
+        self._move(self._filter(signals), started, rng)
         return self._after_motion(started, signals)
 
     def _after_motion(self, started: np.ndarray, signals: Signals):
@@ -115,9 +116,28 @@ class Pipeline:
         slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
         return {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
 
-    def _move(self, signals: Signals, started: np.ndarray, rng: np.random.Generator) -> None:
+    def _filter(self, signals: Signals, idle: bool = False) -> dict[str, np.ndarray]:
+        """The simulator's controls: the actuators', each filter in turn replacing those it guards,
+        given the state before the step. Each filter's outputs become its signals; `idle` (at
+        reset, where nothing steps) passes the controls through and reports no intervention."""
+        controls = {k: v for actuator_controls in signals.values() for k, v in actuator_controls.items()}
+        if not self.filters:
+            return controls
+        signals["sim"] = self.simulator.state
+        signals["episode"] = {"step": self.steps}
+        for f in self.filters:
+            if idle:
+                out = {name: controls[name] for name in f.plugin.filtered_controls()}
+                out |= {"intervened": np.zeros(self.num_envs, dtype=bool), "correction": np.zeros(self.num_envs)}
+            else:
+                out = f.plugin.apply(signals)
+            signals[f.key] = out
+            controls.update({name: out[name] for name in f.plugin.filtered_controls()})
+        return controls
+
+    def _move(self, controls: dict[str, np.ndarray], started: np.ndarray, rng: np.random.Generator) -> None:
         """The simulator steps every copy, then draws new starts for the copies that restart."""
-        self.simulator.step({k: v for controls in signals.values() for k, v in controls.items()})
+        self.simulator.step(controls)
         self.steps += 1
         if started.any():
             self.simulator.reset(started, rng, None)

@@ -3,7 +3,7 @@
 Every plugin works on whole batches: arrays whose first axis is the E environment copies.
 A step passes through them in this order (see `corl_inspect.pipeline`):
 
-    actions -> actuators -> simulator.step -> sensors -> dones -> rewards -> observation
+    actions -> actuators -> filters -> simulator.step -> sensors -> dones -> rewards -> observation
 
 Signals are what plugins read: `signals[source][field]`, an (E, ...) array, where `source` is
 `"sim"` (the simulator's state), `"episode"` (the step count), `"dones"` (this step's done
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, Callable, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -48,12 +48,15 @@ class Params(BaseModel):
 
 @dataclass
 class BuildContext:
-    """What a plugin may look at while it is built: the batch size, the simulator, and the
-    spaces (per copy) of every signal built so far, `{source: {field: Box}}`."""
+    """What a plugin may look at while it is built: the batch size, the simulator, the spaces
+    (per copy) of every signal built so far, `{source: {field: Box}}`, and `configured(section,
+    key)`: the plugin name and checked parameters of any component of the experiment (e.g. a
+    filter reading the radius at which a done fires), an ExperimentError if there is none."""
 
     num_envs: int
     simulator: "Simulator | None" = None
     signal_spaces: SignalSpaces = field(default_factory=dict)
+    configured: Callable[[str, str], tuple[str, Params]] | None = None
 
 
 class Plugin(ABC):
@@ -147,6 +150,32 @@ class Actuator(Plugin):
         """(E, k) finite actions -> named control arrays (E, ...)."""
 
 
+class Filter(Plugin):
+    """A safety filter between the actuators and the simulator's step (an entry of `env.filters`).
+
+    It reads the signals of the state before the step (`sim`, `episode`, the actuators' controls)
+    and may replace the simulator controls it names in `filtered_controls()`. Its signals
+    (`output_spaces()`) are those controls as it passes them on, plus `intervened` (E,) bool and
+    `correction` (E,) float, how far it moved the command (`correction_label` says in what);
+    every experiment logs both per episode under `<key>_interventions` and `<key>_correction`.
+    """
+
+    kind = "filter"
+    correction_label: ClassVar[str] = "summed correction"
+
+    @abstractmethod
+    def filtered_controls(self) -> tuple[str, ...]:
+        """Names of the simulator controls this filter outputs (each provided by an actuator)."""
+
+    @abstractmethod
+    def output_spaces(self) -> dict[str, spaces.Box]:
+        """Per-copy spaces of its signals: the filtered controls, `intervened` and `correction`."""
+
+    @abstractmethod
+    def apply(self, signals: Signals) -> dict[str, np.ndarray]:
+        """The filtered controls (E, ...), `intervened` (E,) and `correction` (E,), for this step."""
+
+
 class Sensor(Plugin):
     """Measures the simulation; may hold per-copy memory (cleared where a copy restarts)."""
 
@@ -196,4 +225,5 @@ class Reward(Plugin):
         """(E,) float reward of this step; `dones` are this step's done flags by key."""
 
 
-PLUGIN_KINDS: tuple[type[Plugin], ...] = (Simulator, Actuator, Sensor, Observation, Done, Reward)
+PLUGIN_KINDS: tuple[type[Plugin], ...] = (Simulator, Actuator, Filter, Sensor, Observation, Done, Reward)
+FILTER_FIELDS = ("intervened", "correction")  # the signals every filter publishes beside its controls

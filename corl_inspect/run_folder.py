@@ -7,14 +7,15 @@
             progress.csv                   one row per training iteration (`progress_columns`)
             checkpoint_<i>/                RLlib's checkpoint, plus
                 curricula.json             the trainer's own state: curricula, env steps, iteration
-        eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`)
+        eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`, atomically)
         report/  report.md and figures                     (`corl-inspect report`)
         export/seed_<s>/  actor.pt, actor.onnx, actor.json (`corl-inspect export`)
 
 Training writes through it (`training.progress`, `training.algorithm`), evaluation reads
 through it. Everything is found relative to the run folder, so a run made on another machine or
-a cluster and copied here works the same. Files are replaced atomically: a half-written file
-never replaces a good one.
+a cluster and copied here works the same. The experiment, run_info, a rewritten progress.csv,
+the trainer state and the evaluation's files are replaced atomically (`write_text`, `write_csv`):
+a half-written file never replaces a good one; progress rows are appended.
 """
 from __future__ import annotations
 
@@ -38,7 +39,9 @@ PROGRESS_FILE = "progress.csv"
 TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
 MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
 EVAL_DIR, REPORT_DIR, EXPORT_DIR = "eval", "report", "export"
-EPISODES_FILE, SUMMARY_JSON, SUMMARY_MD = "episodes.csv", "summary.json", "summary.md"
+EPISODES_FILE, SUMMARY_JSON, SUMMARY_MD = "episodes.csv", "summary.json", "summary.md"  # in eval/
+REPORT_FILE = "report.md"  # in report/, beside the figures
+ACTOR_FILES = {"torchscript": "actor.pt", "onnx": "actor.onnx", "record": "actor.json"}  # in export/seed_<s>/
 
 # progress.csv's curve columns are `<source>/<episode column>`: the sources and their titles
 PROGRESS_SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
@@ -52,6 +55,14 @@ def progress_columns(experiment: Experiment) -> list[str]:
     per_source = [[f"{source}/{k}" for k in experiment.episode_columns]
                   + [f"{source}/rate_{o}" for o in experiment.outcomes] for source in ("train", "eval")]
     return PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0] + per_source[1]
+
+
+SEED_PREFIX = "seed_"
+
+
+def seed_dir_name(seed: int) -> str:
+    """The name of a seed's folder in a run folder."""
+    return f"{SEED_PREFIX}{seed}"
 
 
 def checkpoint_index(path: Path) -> int:
@@ -93,8 +104,8 @@ class SeedFolder:
     def experiment_file(self) -> Path:
         return self.folder / EXPERIMENT_FILE
 
-    def experiment(self, overrides=()) -> Experiment:
-        return load_experiment(self.experiment_file, overrides)
+    def experiment(self) -> Experiment:
+        return load_experiment(self.experiment_file)
 
     # --- written by training --------------------------------------------------------------------
     def write_start(self, experiment: Experiment, run_info: dict[str, Any]) -> None:
@@ -177,13 +188,12 @@ def read_trainer_state(checkpoint_dir: Path) -> dict[str, Any]:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def seed_folder(run_dir: Path, seed: int) -> SeedFolder:
-    return SeedFolder(seed, Path(run_dir) / f"seed_{seed}")
-
-
 @dataclass(frozen=True)
 class RunFolder:
     path: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(self.path))
 
     @classmethod
     def of(cls, output: Path, experiment_name: str) -> "RunFolder":
@@ -196,8 +206,8 @@ class RunFolder:
             raise ExperimentError("run folder not found", given=str(self.path),
                                   allowed="a folder written by corl-inspect train")
         seeds = []
-        for folder in self.path.glob("seed_*"):
-            match = re.fullmatch(r"seed_(\d+)", folder.name)
+        for folder in self.path.glob(f"{SEED_PREFIX}*"):
+            match = re.fullmatch(SEED_PREFIX + r"(\d+)", folder.name)
             if match and (folder / EXPERIMENT_FILE).is_file():
                 seeds.append(SeedFolder(int(match.group(1)), folder))
         if not seeds:
@@ -216,7 +226,3 @@ class RunFolder:
         path = self.path / EVAL_DIR / SUMMARY_JSON
         return json.loads(path.read_text()) if path.is_file() else None
 
-
-def seed_runs(run_dir: Path) -> list[SeedFolder]:
-    """The seed folders of a run folder, by seed."""
-    return RunFolder(Path(run_dir)).seeds()

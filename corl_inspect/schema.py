@@ -16,11 +16,13 @@ from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
+SOURCE_SECTIONS = ("actuators", "filters", "sensors")  # sections whose keys name signal sources
 
 # section of `env` -> plugin kind it holds, in the order the sections are built and run
 # (the simulator comes first, in a section of its own); the one list of sections
 SECTION_KINDS = {
     "actuators": "actuator",
+    "filters": "filter",
     "sensors": "sensor",
     "observation": "observation",
     "dones": "done",
@@ -47,6 +49,7 @@ class EnvSpec(Strict):
 
     simulator: RawComponent
     actuators: RawSection = Field(min_length=1)
+    filters: RawSection = Field(default_factory=dict, description="safety filters on the controls, in order")
     sensors: RawSection = Field(default_factory=dict)
     observation: RawSection = Field(min_length=1)
     dones: RawSection = Field(default_factory=dict)

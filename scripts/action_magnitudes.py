@@ -17,7 +17,7 @@ import numpy as np
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import load_policy
 from corl_inspect.rollout import first_episodes
-from corl_inspect.run_folder import seed_runs
+from corl_inspect.run_folder import RunFolder
 
 EDGES = (0.0, 0.01, 0.03, 0.1, 0.3, 1.0)
 
@@ -38,7 +38,7 @@ def main() -> None:
     labels = [f"[{lo:g}, {hi:g})" for lo, hi in zip(EDGES[:-1], EDGES[1:])]
     print("| seed | median delta-V [m/s] | " + " | ".join(labels) + " | fired |")
     print("|---" * (len(labels) + 3) + "|")
-    for s in seed_runs(args.run_dir):
+    for s in RunFolder(args.run_dir).seeds():
         experiment = evaluation_experiment(s.experiment())
         policy, seen = load_policy(s.checkpoint(args.checkpoint)), []
 

@@ -8,7 +8,7 @@ import pytest
 from corl_inspect import ExperimentError
 from corl_inspect.cli import main
 from corl_inspect.evaluation.evaluate import evaluate_run
-from corl_inspect.run_folder import seed_runs
+from corl_inspect.run_folder import RunFolder
 
 
 def read_rows(path):
@@ -57,7 +57,7 @@ def test_evaluation_is_deterministic(evaluated, tmp_path):
 
 def test_best_and_explicit_checkpoints(evaluated):
     run, _ = evaluated
-    seed = seed_runs(run)[0]
+    seed = RunFolder(run).seeds()[0]
     assert seed.checkpoint("best") in seed.checkpoints()
     assert seed.checkpoint(seed.checkpoints()[0].name) == seed.checkpoints()[0]
 
@@ -65,7 +65,7 @@ def test_best_and_explicit_checkpoints(evaluated):
 def test_clear_errors(evaluated, tmp_path, capsys):
     run, _ = evaluated
     with pytest.raises(ExperimentError, match="not a run folder"):
-        seed_runs(tmp_path)
+        RunFolder(tmp_path).seeds()
     assert main(["evaluate", str(tmp_path / "missing")]) == 2
     assert "run folder not found" in capsys.readouterr().err
     broken = tmp_path / "broken"
@@ -117,14 +117,14 @@ def test_exported_actor_gives_the_checkpoints_actions(evaluated):
     assert [f.name for f in folders] == ["seed_0", "seed_1"]
     obs = np.random.default_rng(1).normal(size=(64, 11)).astype(np.float32)
     for seed, folder in zip((0, 1), folders):
-        reference = load_policy(seed_runs(run)[seed].checkpoint("final"))(obs)
+        reference = load_policy(RunFolder(run).seeds()[seed].checkpoint("final"))(obs)
         plain = torch.jit.load(str(folder / "actor.pt"))(torch.as_tensor(obs)).detach().numpy()
         onnx = onnxruntime.InferenceSession(str(folder / "actor.onnx")).run(None, {"obs": obs})[0]
         np.testing.assert_allclose(plain, reference, atol=1e-5)
         np.testing.assert_allclose(onnx, reference, atol=1e-5)
         assert plain.shape == (64, 3)
         record = json.loads((folder / "actor.json").read_text())
-        assert record["actuators"] == seed_runs(run)[seed].experiment().to_plain()["env"]["actuators"]
+        assert record["actuators"] == RunFolder(run).seeds()[seed].experiment().to_plain()["env"]["actuators"]
         assert record["actuators"]["thrusters"]["max_thrust"] == 1.0
 
 

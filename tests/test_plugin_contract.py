@@ -88,10 +88,10 @@ def test_the_chief_interface_lists_what_the_inspection_plugins_read(binary):
 def test_an_observation_slice_computes_its_space_once_when_built(binary):
     pipeline = make_env(binary).pipeline
     context = BuildContext(num_envs=2, simulator=pipeline.simulator, signal_spaces=pipeline.signal_spaces)
-    glue = Scaled(ScaledParams(source="camera.inspected_count", scale="high"), context)
+    part = Scaled(ScaledParams(source="camera.inspected_count", scale="high"), context)
     signals = {"camera": {"inspected_count": np.array([0.0, 99.0])}}
-    np.testing.assert_allclose(glue.observe(signals), [[0.0], [1.0]])  # no space() call needed first
-    assert glue.space() is glue.space() and glue.space().shape == (1,)
+    np.testing.assert_allclose(part.observe(signals), [[0.0], [1.0]])  # no space() call needed first
+    assert part.space() is part.space() and part.space().shape == (1,)
 
 
 def test_the_experiment_owns_its_derived_facts(binary):

@@ -14,6 +14,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from corl_inspect.evaluation.statistics import iqm_interval
+from corl_inspect.evaluation.summary import summary_markdown
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import load_policy
@@ -68,26 +69,3 @@ def summarise(experiment: Experiment, rows: list[dict[str, Any]], reps: int = 10
     per_seed = {str(s): {o: float(np.mean([index[(s, e)]["outcome"] == o for e in episodes])) for o in outcomes}
                 for s in seeds}
     return {"experiment": experiment.name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed}
-
-
-def summary_markdown(summary: dict[str, Any]) -> str:
-    """summary.md: a title, then `summary_body`."""
-    return f"# Evaluation of {summary['experiment']}\n\n" + summary_body(summary)
-
-
-def summary_body(summary: dict[str, Any]) -> str:
-    """What the evaluation was, the IQM table and the outcome rates (Markdown, no title)."""
-    m = summary["metrics"]
-    lines = [f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
-             f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
-             f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
-             f"overrides: {', '.join(summary['overrides']) or 'none'}.",
-             "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval"
-             + (" (with a single seed the bootstrap over seeds has nothing to resample: the interval is a point)."
-                if len(summary["seeds"]) < 2 else "."), "",
-             "| " + " | ".join(v["label"] for v in m.values()) + " |",
-             "|" + "---|" * len(m),
-             "| " + " | ".join(f"{v['iqm']:.4g} [{v['ci95'][0]:.4g}, {v['ci95'][1]:.4g}]" for v in m.values()) + " |",
-             "", "| outcome | rate |", "|---|---|"]
-    lines += [f"| {o} | {100 * r:.1f} % |" for o, r in summary["outcome_rates"].items()]
-    return "\n".join(lines) + "\n"

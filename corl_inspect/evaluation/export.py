@@ -19,7 +19,7 @@ from torch import nn
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.policy import load_module, load_policy
-from corl_inspect.run_folder import EXPORT_DIR, RunFolder
+from corl_inspect.run_folder import ACTOR_FILES, EXPORT_DIR, RunFolder, seed_dir_name, write_text
 
 
 class PlainActor(nn.Module):
@@ -61,21 +61,21 @@ def export_run(run_dir: Path, checkpoint: str = "final", printer: Callable[[str]
     for s in seeds:
         actor = plain_actor(chosen[s.seed])
         obs_dim = actor.layers[0].in_features
-        out = run.output_dir(f"{EXPORT_DIR}/seed_{s.seed}")
+        out = run.output_dir(f"{EXPORT_DIR}/{seed_dir_name(s.seed)}")
         example = torch.zeros(1, obs_dim)
         scripted = torch.jit.trace(actor, example)
-        scripted.save(str(out / "actor.pt"))
+        scripted.save(str(out / ACTOR_FILES["torchscript"]))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            torch.onnx.export(actor, (example,), str(out / "actor.onnx"), input_names=["obs"], output_names=["action"],
+            torch.onnx.export(actor, (example,), str(out / ACTOR_FILES["onnx"]), input_names=["obs"], output_names=["action"],
                               dynamic_axes={"obs": {0: "batch"}, "action": {0: "batch"}}, dynamo=False)
         check = agreement(out, chosen[s.seed], obs_dim)
-        (out / "actor.json").write_text(json.dumps({
+        write_text(out / ACTOR_FILES["record"], json.dumps({
             "seed": s.seed, "checkpoint": str(chosen[s.seed].relative_to(run.path)), "obs_dim": obs_dim,
             "act_dim": actor.act_dim, "output": "deterministic action (Gaussian mean), before the actuators below",
             "actuators": s.experiment().to_plain()["env"]["actuators"],
             "max_abs_difference_to_checkpoint": check}, indent=1))
-        printer(f"seed {s.seed}: {out / 'actor.pt'} and {out / 'actor.onnx'} "
+        printer(f"seed {s.seed}: {out / ACTOR_FILES['torchscript']} and {out / ACTOR_FILES['onnx']} "
                 f"(largest difference to the checkpoint's actions on 1000 observations: {max(check.values()):.2e})")
         written.append(out)
     return written
@@ -85,12 +85,12 @@ def agreement(folder: Path, checkpoint: Path, obs_dim: int, count: int = 1000) -
     """Largest absolute action difference of the exported files to the checkpoint's policy."""
     obs = np.random.default_rng(0).normal(size=(count, obs_dim)).astype(np.float32)
     reference = load_policy(checkpoint)(obs)
-    scripted = torch.jit.load(str(folder / "actor.pt"))(torch.as_tensor(obs)).detach().numpy()
+    scripted = torch.jit.load(str(folder / ACTOR_FILES["torchscript"]))(torch.as_tensor(obs)).detach().numpy()
     out = {"torchscript": float(np.abs(scripted - reference).max())}
     try:
         import onnxruntime
     except ImportError:
         return out
-    session = onnxruntime.InferenceSession(str(folder / "actor.onnx"))
+    session = onnxruntime.InferenceSession(str(folder / ACTOR_FILES["onnx"]))
     out["onnx"] = float(np.abs(session.run(None, {"obs": obs})[0] - reference).max())
     return out

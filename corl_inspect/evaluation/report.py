@@ -6,10 +6,10 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.curves import curve, progress_of
-from corl_inspect.evaluation.evaluate import summary_body
+from corl_inspect.evaluation.summary import summary_body
 from corl_inspect.evaluation.plots import plot_curves
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_SOURCES, REPORT_DIR, RunFolder, SeedFolder
+from corl_inspect.run_folder import PROGRESS_SOURCES, REPORT_DIR, REPORT_FILE, RunFolder, SeedFolder
 
 
 def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None] = print,
@@ -45,9 +45,9 @@ def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None]
         lines += ["", f"## {title}", "", f"![{title}]({path.name})"]
         if path.suffix == ".gif":
             lines[-1] = f"![{title}]({path.name}) (animation)"
-    (out / "report.md").write_text("\n".join(lines) + "\n")
-    printer(f"wrote {out / 'report.md'} and {len(figures)} figure(s)")
-    return out / "report.md"
+    (out / REPORT_FILE).write_text("\n".join(lines) + "\n")
+    printer(f"wrote {out / REPORT_FILE} and {len(figures)} figure(s)")
+    return out / REPORT_FILE
 
 
 def episode_figures(seeds: list[SeedFolder], experiment: Experiment, out: Path, seed: int | None, episodes,

@@ -71,8 +71,7 @@ class ExperimentPPO(PPO):
         spec = self.experiment.training.evaluation
         episodes = first_episodes(self.evaluation_experiment, spec.episodes, spec.seed,
                                   deterministic_policy(self.get_module()))
-        numeric = [k for k in episodes[0] if k not in ("copy", "outcome")]
-        out = {k: float(np.mean([e[k] for e in episodes])) for k in numeric}
+        out = {k: float(np.mean([e[k] for e in episodes])) for k in self.experiment.episode_columns}
         for outcome in sorted(set(self.experiment.outcomes)):
             out[f"rate_{outcome}"] = float(np.mean([e["outcome"] == outcome for e in episodes]))
         return out

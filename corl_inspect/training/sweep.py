@@ -15,7 +15,7 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_FILE, RunFolder
+from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, seed_dir_name
 from corl_inspect.training.progress import RunRecorder, seed_of
 
 QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
@@ -113,8 +113,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                                    resume_unfinished=True, resume_errored=True)
     else:
         tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
-                           tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: f"seed_{seed_of(t)}",
-                                                       trial_name_creator=lambda t: f"seed_{seed_of(t)}"))
+                           tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
+                                                       trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
     grid = tuner.fit()
     results = [_seed_result(r) for r in grid]
     printer(summary(experiment, results, time.perf_counter() - start, folder))

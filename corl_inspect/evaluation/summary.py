@@ -1,0 +1,27 @@
+"""The evaluation summary as Markdown: what `summary.md` holds and `report.md` quotes."""
+from __future__ import annotations
+
+from typing import Any
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """summary.md: a title, then `summary_body`."""
+    return f"# Evaluation of {summary['experiment']}\n\n" + summary_body(summary)
+
+
+def summary_body(summary: dict[str, Any]) -> str:
+    """What the evaluation was, the IQM table and the outcome rates (Markdown, no title)."""
+    m = summary["metrics"]
+    lines = [f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
+             f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
+             f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
+             f"overrides: {', '.join(summary['overrides']) or 'none'}.",
+             "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval"
+             + (" (with a single seed the bootstrap over seeds has nothing to resample: the interval is a point)."
+                if len(summary["seeds"]) < 2 else "."), "",
+             "| " + " | ".join(v["label"] for v in m.values()) + " |",
+             "|" + "---|" * len(m),
+             "| " + " | ".join(f"{v['iqm']:.4g} [{v['ci95'][0]:.4g}, {v['ci95'][1]:.4g}]" for v in m.values()) + " |",
+             "", "| outcome | rate |", "|---|---|"]
+    lines += [f"| {o} | {100 * r:.1f} % |" for o, r in summary["outcome_rates"].items()]
+    return "\n".join(lines) + "\n"
