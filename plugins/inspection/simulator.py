@@ -47,7 +47,8 @@ RESET_OPTIONS = ("position", "velocity", "sun_angle")
 
 class CWInspectionSimulator(Simulator):
     """Deputy state `[x, y, z, vx, vy, vz]` (m, m/s) in Hill's frame, Sun angle (rad) with
-    `th_dot = -n`, and the chief's inspection points (m). Exact zero-order-hold steps.
+    `th_dot = -n`, and the chief's inspection points (m). Exact zero-order-hold steps:
+    `x' = state_matrix x + input_matrix force` (6x6, 6x3).
 
     State arrays: position (E, 3) m, velocity (E, 3) m/s, sun_angle (E,) rad in [0, 2 pi),
     sun_direction (E, 3), delta_v (E,) m/s spent in the last step (L1 over axes), time (E,) s.
@@ -62,6 +63,7 @@ class CWInspectionSimulator(Simulator):
         a, b = cw_matrices(params.mean_motion, params.mass)
         ad, bd = zero_order_hold(a, b, params.step_size)
         self._ad, self._bd = ad, bd
+        self.state_matrix, self.input_matrix = ad, bd  # the exact step, for plugins that predict it (RTA)
         self.points = deserno_points(params.num_points, params.chief_radius)
         self.chief_radius = params.chief_radius
         self.sun_distance = params.sun_distance

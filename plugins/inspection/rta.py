@@ -1,0 +1,107 @@
+"""Run time assurance for inspection: the nearest safe force to the policy's, every step.
+
+An active-set-invariance filter (`docs/safety.md`): it passes a force that keeps the next state
+in the safe set unchanged and otherwise replaces it by the nearest one that does (the QP of
+`rta_qp`, over the constraints of `rta_model`). The safe set keeps the deputy outside the crash
+radius and inside the lost radius, under the speed limit v0 + v1 |p|, and always able to stop in
+one step inside that shell; from every state in it the filter finds an allowed force, so every
+enforced constraint holds at every step of the exact discrete-time plant. The plant (the exact
+step) comes from the simulator, the thrust limit from the actuator it guards, the radii from the
+crash and lost dones: nothing is a second copy in the file.
+"""
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from pydantic import Field
+
+from corl_inspect.plugin import BuildContext, ComponentKey, Filter, Params, SignalRef, Signals, read_signal
+from plugins.inspection.chief import GuardedPlant
+from plugins.inspection.rta_model import RtaModel
+from plugins.inspection.rta_qp import nearest_allowed
+
+
+class SpeedLimit(Params):
+    base: float = Field(gt=0, description="v0, m/s: the speed allowed at the chief's centre")
+    per_distance: float = Field(ge=0, description="v1, 1/s: speed allowed per m of distance (2n in the reference)")
+
+
+class RtaParams(Params):
+    control: SignalRef = Field(description="the force it guards, an actuator's signal, e.g. thrusters.force")
+    position: SignalRef = Field(description="deputy position before the step, m (e.g. sim.position)")
+    velocity: SignalRef = Field(description="deputy velocity before the step, m/s (e.g. sim.velocity)")
+    crash: ComponentKey = Field(description="the crash done: the filter keeps |p| at or above its radius")
+    lost: ComponentKey = Field(description="the lost done: the filter keeps |p| at or below its distance")
+    speed_limit: SpeedLimit
+    brake_margin: float = Field(gt=0, description="eps, N: thrust kept in reserve for braking and for the backup's push")
+    rest_margin: float = Field(gt=0, description="delta, m: how far inside the shell a braked deputy comes to rest")
+    safe_starts: bool = Field(False, description="an episode that starts outside the safe set is an error")
+
+
+class InspectionRta(Filter):
+    """Outputs the filtered `force` (E, 3) N, `intervened` (E,), `correction` (E,) = |force - desired| N
+    and `outside` (E,): the state before the step was outside the safe set, where nothing is
+    guaranteed and the filter brakes (the brake command clipped to the thrust box)."""
+
+    name = "inspection_rta"
+    Params = RtaParams
+    simulator_interface = GuardedPlant
+    correction_label = "summed |u - u_desired| [N]"
+
+    @classmethod
+    def inputs(cls, params: RtaParams) -> dict[str, str]:
+        return {"control": params.control, "position": params.position, "velocity": params.velocity}
+
+    def __init__(self, params: RtaParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        sim: GuardedPlant = context.simulator
+        source, self._field = params.control.split(".", 1)
+        space = context.signal_spaces[source][self._field]
+        if space.shape != (3,) or not (np.all(space.high == space.high[0]) and np.all(space.low == -space.high)):
+            raise ValueError(f"{params.control} must be a (3,) force with the same symmetric limit on every axis, "
+                             f"got {space}")
+        self.max_thrust = float(space.high[0])
+        crash, lost = self._done(context, "crash", params.crash), self._done(context, "lost", params.lost)
+        self.model = RtaModel(
+            np.asarray(sim.state_matrix, dtype=float), np.asarray(sim.input_matrix, dtype=float), self.max_thrust,
+            crash_radius=float(sim.chief_radius) + crash.buffer, lost_radius=lost.max_distance,
+            speed_base=params.speed_limit.base, speed_per_distance=params.speed_limit.per_distance,
+            brake_margin=params.brake_margin, rest_margin=params.rest_margin)
+        failed = {name: margin for name, margin in self.model.certificate().items() if not margin >= 0}
+        if failed:
+            text = "; ".join(f"{name} (short by {-margin:.4g})" for name, margin in failed.items())
+            raise ValueError(f"with these constants the safe set cannot be held: {text}")
+        self._space = spaces.Box(-self.max_thrust, self.max_thrust, (3,), np.float64)
+
+    @staticmethod
+    def _done(context: BuildContext, plugin: str, key: str):
+        name, params = context.configured("dones", key)
+        if name != plugin:
+            raise ValueError(f"dones.{key} is a {name!r} done; the filter needs a {plugin!r} one there")
+        return params
+
+    def filtered_controls(self) -> tuple[str, ...]:
+        return (self._field,)
+
+    def output_spaces(self) -> dict[str, spaces.Box]:
+        flag = spaces.Box(0, 1, (), np.bool_)
+        return {self._field: self._space, "intervened": flag, "correction": spaces.Box(0.0, np.inf, (), np.float64),
+                "outside": flag}
+
+    def apply(self, signals: Signals) -> dict[str, np.ndarray]:
+        p = self.params
+        x = np.concatenate([read_signal(signals, p.position), read_signal(signals, p.velocity)], axis=1)
+        desired = read_signal(signals, p.control)
+        outside = ~self.model.in_safe_set(x)
+        if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
+            first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
+            raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
+                             f"position {x[first, :3].tolist()} m, velocity {x[first, 3:].tolist()} m/s")
+        force, status = nearest_allowed(desired, *self.model.constraint_rows(x))
+        fallback = status < 0
+        if fallback.any():  # no allowed command (only outside the safe set): brake as hard as the box allows
+            force[fallback] = np.where(outside[fallback, None], self.model.brake(x[fallback]),
+                                       self.model.backup(x[fallback]))
+        force = np.clip(force, -self.max_thrust, self.max_thrust)
+        correction = np.linalg.norm(force - desired, axis=1)
+        return {self._field: force, "intervened": status != 1, "correction": correction, "outside": outside}

@@ -1,0 +1,246 @@
+"""The inspection RTA filter: its guarantee, its QP, its identity, and whole episodes that
+would show any violation, checked from the raw state (not from the filter's own flags)."""
+import numpy as np
+import pytest
+
+from corl_inspect import ExperimentError, load_experiment, make_env
+from plugins.inspection.rta_model import ROWS
+from plugins.inspection.rta_qp import nearest_allowed
+from tests.conftest import EXPERIMENTS
+
+RTA = EXPERIMENTS / "rta_binary.yaml"
+R_CRASH, R_LOST, V0, V1, U_MAX = 15.0, 800.0, 0.2, 0.002054, 1.0
+
+
+@pytest.fixture(scope="module")
+def model():
+    return make_env(RTA).pipeline.filters[0].plugin.model
+
+
+def shell_states(model, count, rng):
+    """States of the safe set, many near each of its walls: radii near 15 and 800 m, speeds near
+    the limit, any directions."""
+    kind = rng.integers(0, 3, count)
+    r = np.select([kind == 0, kind == 1], [rng.uniform(15, 40, count), rng.uniform(760, 800, count)],
+                  rng.uniform(15, 800, count))
+    direction = rng.normal(size=(count, 3))
+    heading = rng.normal(size=(count, 3))
+    speed = model.speed_limit(r) * rng.uniform(0, 1, count) ** 0.2
+    x = np.hstack([r[:, None] * direction / np.linalg.norm(direction, axis=1, keepdims=True),
+                   speed[:, None] * heading / np.linalg.norm(heading, axis=1, keepdims=True)])
+    return x[model.in_safe_set(x)]
+
+
+def test_the_constants_of_the_paper_certify_the_safe_set(model):
+    certificate = model.certificate()
+    assert len(certificate) == 8 and min(certificate.values()) > 0, certificate
+    assert (model.crash_radius, model.lost_radius, model.max_thrust) == (R_CRASH, R_LOST, U_MAX)  # from the file
+
+
+def test_from_every_safe_state_the_backup_meets_every_constraint_and_stays_safe(model):
+    """The invariance argument, checked on 300,000 states crowded at the walls of the safe set."""
+    rng = np.random.default_rng(1)
+    x = np.concatenate([shell_states(model, 250_000, rng) for _ in range(2)])
+    assert len(x) > 200_000
+    a, c, centre, radius = model.constraint_rows(x)
+    backup = model.backup(x)
+    slack = np.einsum("eij,ej->ei", a, backup) - c
+    worst = slack.max(axis=0)
+    assert (worst <= 0).all(), dict(zip(ROWS, worst))
+    assert (np.linalg.norm(backup - centre, axis=1) <= radius).all()
+    assert model.in_safe_set(x @ model.phi.T + backup @ model.gamma.T).all()
+
+
+def test_an_allowed_command_keeps_the_next_state_in_the_safe_set(model):
+    """Soundness: the nearest allowed command to any desired one leads into the safe set."""
+    rng = np.random.default_rng(2)
+    x = shell_states(model, 100_000, rng)
+    desired = rng.uniform(-1, 1, (len(x), 3))
+    force, status = nearest_allowed(desired, *model.constraint_rows(x))
+    assert (status >= 0).all()
+    assert model.in_safe_set(x @ model.phi.T + np.clip(force, -1, 1) @ model.gamma.T).all()
+
+
+def test_the_qp_agrees_with_an_independent_solver_on_10000_states(model):
+    """Clarabel (interior point), polished by SciPy's SLSQP where it is not already within 1e-7."""
+    clarabel = pytest.importorskip("clarabel")
+    from scipy import sparse
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(3)
+    x = shell_states(model, 40_000, rng)[:10_000]
+    assert len(x) == 10_000
+    desired = np.where(rng.random((len(x), 1)) < 0.8, rng.uniform(-1.5, 1.5, (len(x), 3)),
+                       rng.uniform(-0.2, 0.2, (len(x), 3)))
+    a, c, centre, radius = model.constraint_rows(x)
+    ours, status = nearest_allowed(desired, a, c, centre, radius)
+    assert (status == 0).sum() > 7_000 and (status == 1).sum() > 500  # both paths exercised
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+        setattr(settings, key, 1e-12)
+    cones = [clarabel.NonnegativeConeT(len(ROWS)), clarabel.SecondOrderConeT(4)]
+    worst = 0.0
+    for e in range(len(x)):
+        rows = sparse.csc_matrix(np.vstack([a[e], np.zeros((1, 3)), -np.eye(3)]))
+        b = np.concatenate([c[e], [radius[e]], -centre[e]])
+        solution = clarabel.DefaultSolver(sparse.csc_matrix(np.eye(3)), -desired[e], rows, b, cones, settings).solve()
+        reference = np.array(solution.x)
+        if np.abs(reference - ours[e]).max() > 1e-7:
+            constraints = [{"type": "ineq", "fun": lambda u, e=e: c[e] - a[e] @ u, "jac": lambda u, e=e: -a[e]},
+                           {"type": "ineq", "fun": lambda u, e=e: radius[e] ** 2 - np.sum((u - centre[e]) ** 2),
+                            "jac": lambda u, e=e: -2 * (u - centre[e])}]
+            reference = minimize(lambda u, e=e: np.sum((u - desired[e]) ** 2), reference, method="SLSQP",
+                                 jac=lambda u, e=e: 2 * (u - desired[e]), constraints=constraints,
+                                 options={"ftol": 1e-16, "maxiter": 200}).x
+        worst = max(worst, float(np.abs(reference - ours[e]).max()))
+    assert worst < 1e-6
+
+
+def test_far_from_every_constraint_the_filter_is_the_identity(model):
+    """100 to 700 m out, at most half the speed limit and 0.4 m/s (braking then takes under half
+    the thrust), and commands of at most 0.05 N: passed on unchanged."""
+    rng = np.random.default_rng(4)
+    count = 20_000
+    r = rng.uniform(100, 700, count)
+    direction = rng.normal(size=(count, 3))
+    heading = rng.normal(size=(count, 3))
+    speed = np.minimum(0.5 * model.speed_limit(r), 0.4) * rng.random(count)
+    x = np.hstack([r[:, None] * direction / np.linalg.norm(direction, axis=1, keepdims=True),
+                   speed[:, None] * heading / np.linalg.norm(heading, axis=1, keepdims=True)])
+    desired = rng.uniform(-0.05, 0.05, (count, 3))
+    force, status = nearest_allowed(desired, *model.constraint_rows(x))
+    assert (status == 1).all()
+    np.testing.assert_array_equal(force, desired)  # bit for bit
+
+
+def toward(obs):  # full thrust at the chief: the position is the first slice of the observation
+    p = obs[:, :3]
+    return -p / np.abs(p).max(axis=1, keepdims=True)
+
+
+def away(obs):
+    return -toward(obs)
+
+
+def along_velocity(obs):
+    v = obs[:, 3:6] + 1e-9
+    return v / np.abs(v).max(axis=1, keepdims=True)
+
+
+def random_thrust(seed):
+    rng = np.random.default_rng(seed)
+    return lambda obs: rng.uniform(-1, 1, (len(obs), 3))
+
+
+def dynamics_only(*overrides):
+    """rta_binary without the camera and what reads it: the filter and the constraints concern the
+    dynamics alone, and the episodes run several times faster. The paper's starts and time limit."""
+    data = load_experiment(RTA, list(overrides)).to_plain()
+    env = data["env"]
+    for section, keys in {"sensors": ("camera", "cluster"), "observation": ("inspected", "cluster"),
+                          "dones": ("success",), "rewards": ("observed_points",)}.items():
+        for key in keys:
+            del env[section][key]
+    env["info"] = {k: v for k, v in env["info"].items() if not v.startswith("camera.")}
+    data["metrics"] = {k: m for k, m in data["metrics"].items() if m["info"] in env["info"]}
+    data["report"] = {}
+    data.pop("training"), data.pop("algorithm")
+    return load_experiment(data)
+
+
+def violations(env, policy, options=None, max_steps=None):
+    """Run one episode in every copy; count the steps (each copy's, start included) where the raw
+    state breaks an enforced constraint, the force leaves the box, or the episode crashes or is
+    lost. Returns (violations, episodes, steps checked)."""
+    obs, _ = env.reset(seed=0, options=options)
+    pending = np.ones(env.num_envs, dtype=bool)
+    bad, checked, steps = 0, 0, 0
+
+    def check(mask):
+        sim = env.pipeline.last_signals["sim"]
+        p, v = sim["position"][mask], sim["velocity"][mask]
+        distance = np.linalg.norm(p, axis=1)
+        speed_ok = np.linalg.norm(v, axis=1) <= V0 + V1 * distance
+        return int((~((distance >= R_CRASH) & (distance <= R_LOST) & speed_ok)).sum()), int(mask.sum())
+
+    count, n = check(pending)
+    bad, checked = bad + count, checked + n
+    while pending.any() and (max_steps is None or steps < max_steps):
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        steps += 1
+        force = env.pipeline.last_signals["rta"]["force"]
+        bad += int((np.abs(force[pending]) > U_MAX).any(axis=1).sum())
+        ended = (terminated | truncated) & pending
+        bad += int(np.isin(info["outcome"][ended], ["crash", "lost"]).sum())
+        live = pending & ~ended  # an ended copy already shows its next start
+        count, n = check(live)
+        bad, checked = bad + count, checked + n
+        pending &= ~ended
+    return bad, env.num_envs, checked
+
+
+@pytest.mark.parametrize("policy", [random_thrust(0), toward, away, along_velocity],
+                         ids=["random", "toward_chief", "away_from_chief", "along_velocity"])
+def test_2500_whole_episodes_per_policy_break_no_constraint(policy):
+    """10,000 whole episodes from the paper's initial conditions over the four policies."""
+    env = make_env(dynamics_only(), num_envs=2500, seed=0)
+    bad, episodes, checked = violations(env, policy)
+    assert episodes == 2500 and checked > 2500 * 50
+    assert bad == 0
+
+
+def test_starts_on_the_edge_of_the_safe_set_break_no_constraint(model):
+    rng = np.random.default_rng(5)
+    x = shell_states(model, 30_000, rng)
+    margins = np.stack(list(model.safe_set_margins(x).values())).min(axis=0)
+    edge = x[np.argsort(margins)[:1000]]  # the thousand states closest to a wall of the set
+    assert np.stack(list(model.safe_set_margins(edge).values())).min(axis=0).max() < 0.05
+    env = make_env(dynamics_only("env.dones.timeout.steps=200"), num_envs=len(edge), seed=0)
+    for policy in (toward, away, along_velocity, random_thrust(1)):
+        bad, _, checked = violations(env, policy, options={"position": edge[:, :3], "velocity": edge[:, 3:]})
+        assert bad == 0 and checked > 1000 * 100
+
+
+def test_outside_the_safe_set_it_recovers_where_it_can_and_brakes_where_it_cannot(model):
+    """Starts too fast for their distance: there the constraints, which suffice for the next state
+    to be safe from any state, may still admit a command (then it is back in the safe set after
+    one step); where none is left the filter brakes as hard as the box allows. Both are flagged."""
+    env = make_env(RTA, num_envs=3, seed=0)
+    start = {"position": [[40.0, 0, 0], [60.0, 0, 0], [16.0, 0, 0]],
+             "velocity": [[-0.6, 0, 0], [0.0, 0.1, 0], [-1.5, 0, 0]]}
+    x = np.hstack([start["position"], start["velocity"]])
+    assert list(model.in_safe_set(x)) == [False, True, False]
+    env.reset(seed=0, options=start)
+    _, _, _, _, info = env.step(np.array([[-1.0, 0, 0], [0.0, 0, 0], [-1.0, 0, 0]]))
+    signals = env.pipeline.last_signals["rta"]
+    assert list(signals["outside"]) == [True, False, True] and signals["intervened"][[0, 2]].all()
+    assert model.in_safe_set(np.hstack([info["position"], info["velocity"]]))[:2].all()  # recovered in one step
+    np.testing.assert_allclose(signals["force"][2], np.clip(model.brake(x[2:]), -1, 1)[0])  # no command left: brake
+
+
+def test_safe_starts_refuses_an_episode_that_starts_outside():
+    env = make_env(load_experiment(RTA, ["env.filters.rta.safe_starts=true"]), num_envs=2, seed=0)
+    env.reset(seed=0, options={"position": [[40.0, 0, 0], [60.0, 0, 0]], "velocity": [[-0.6, 0, 0], [0, 0, 0]]})
+    with pytest.raises(ValueError, match="copy 0 starts outside the safe set"):
+        env.step(np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize("override, problem", [
+    ("env.filters.rta.speed_limit.base=0.05", "the backup keeps the speed limit"),
+    ("env.filters.rta.brake_margin=0.9", "the next brake fits the box"),
+    ("env.filters.rta.brake_margin=0.001", "the backup rests inside the lost radius"),
+    ("env.actuators.thrusters.max_thrust=0.01", "the next brake fits the box"),
+])
+def test_constants_that_empty_the_safe_set_are_refused(override, problem):
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(RTA, [override])
+    err = info.value
+    assert err.key == "env.filters.rta" and "the safe set cannot be held" in str(err) and problem in str(err)
+
+
+def test_the_filter_needs_the_done_it_names():
+    with pytest.raises(ExperimentError, match="dones.lost is a 'lost' done; the filter needs a 'crash' one"):
+        load_experiment(RTA, ["env.filters.rta.crash=lost"])
+    with pytest.raises(ExperimentError, match="no dones entry of this name"):
+        load_experiment(RTA, ["env.filters.rta.lost=gone"])
