@@ -244,3 +244,14 @@ def test_the_filter_needs_the_done_it_names():
         load_experiment(RTA, ["env.filters.rta.crash=lost"])
     with pytest.raises(ExperimentError, match="no dones entry of this name"):
         load_experiment(RTA, ["env.filters.rta.lost=gone"])
+
+
+def test_a_command_whose_next_state_is_safe_passes_the_plugin_unchanged():
+    env = make_env(RTA, num_envs=64, seed=0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(6)
+    for _ in range(100):
+        desired = rng.uniform(-0.02, 0.02, (64, 3))
+        _, _, _, _, info = env.step(desired)
+        np.testing.assert_array_equal(env.pipeline.last_signals["rta"]["force"], desired)
+        assert not info["rta_intervened"].any() and not info["rta_correction"].any()

@@ -1,8 +1,9 @@
 """Run time assurance for inspection: the nearest safe force to the policy's, every step.
 
 An active-set-invariance filter (`docs/safety.md`): it passes a force that keeps the next state
-in the safe set unchanged and otherwise replaces it by the nearest one that does (the QP of
-`rta_qp`, over the constraints of `rta_model`). The safe set keeps the deputy outside the crash
+in the safe set unchanged and otherwise replaces it by the nearest one that meets the filter's
+constraints, each sufficient for the next state to be safe (the QP of `rta_qp`, over the rows of
+`rta_model`). The safe set keeps the deputy outside the crash
 radius and inside the lost radius, under the speed limit v0 + v1 |p|, and always able to stop in
 one step inside that shell; from every state in it the filter finds an allowed force, so every
 enforced constraint holds at every step of the exact discrete-time plant. The plant (the exact
@@ -89,19 +90,24 @@ class InspectionRta(Filter):
                 "outside": flag}
 
     def apply(self, signals: Signals) -> dict[str, np.ndarray]:
-        p = self.params
+        """A desired force whose next state is in the safe set passes unchanged; any other is
+        replaced by the nearest force that meets the filter's constraints (`rta_model`)."""
+        p, model = self.params, self.model
         x = np.concatenate([read_signal(signals, p.position), read_signal(signals, p.velocity)], axis=1)
         desired = read_signal(signals, p.control)
-        outside = ~self.model.in_safe_set(x)
+        outside = ~model.in_safe_set(x)
         if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
             raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
                              f"position {x[first, :3].tolist()} m, velocity {x[first, 3:].tolist()} m/s")
-        force, status = nearest_allowed(desired, *self.model.constraint_rows(x))
-        fallback = status < 0
-        if fallback.any():  # no allowed command (only outside the safe set): brake as hard as the box allows
-            force[fallback] = np.where(outside[fallback, None], self.model.brake(x[fallback]),
-                                       self.model.backup(x[fallback]))
-        force = np.clip(force, -self.max_thrust, self.max_thrust)
+        unsafe = ~model.in_safe_set(x @ model.phi.T + desired @ model.gamma.T)
+        force = desired.copy()
+        if unsafe.any():
+            x_u = x[unsafe]
+            allowed, status = nearest_allowed(desired[unsafe], *model.constraint_rows(x_u))
+            none = status < 0  # no allowed force (only outside the safe set): brake as hard as the box allows
+            if none.any():
+                allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
+            force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
         correction = np.linalg.norm(force - desired, axis=1)
-        return {self._field: force, "intervened": status != 1, "correction": correction, "outside": outside}
+        return {self._field: force, "intervened": correction > 0, "correction": correction, "outside": outside}
