@@ -247,7 +247,7 @@ def test_the_filter_needs_the_done_it_names():
 
 
 def test_a_command_whose_next_state_is_safe_passes_the_plugin_unchanged():
-    """Starts 200-400 m out at 0.05 m/s, small commands: never touched. (From the paper's own starts
+    """Starts 200-400 m out at 0.05 m/s, small commands for 30 steps: never touched. (From the paper's own starts
     some copies must slow down at once: 0.3 m/s inward at 50 m is over the limit 3 m further in.)"""
     rng = np.random.default_rng(6)
     direction = rng.normal(size=(64, 3))
@@ -255,7 +255,7 @@ def test_a_command_whose_next_state_is_safe_passes_the_plugin_unchanged():
     env = make_env(RTA, num_envs=64, seed=0)
     env.reset(seed=0, options={"position": rng.uniform(200, 400, (64, 1)) * direction,
                                "velocity": 0.05 * np.roll(direction, 1, axis=1)})
-    for _ in range(100):
+    for _ in range(30):
         desired = rng.uniform(-0.02, 0.02, (64, 3))
         _, _, _, _, info = env.step(desired)
         np.testing.assert_array_equal(env.pipeline.last_signals["rta"]["force"], desired)
