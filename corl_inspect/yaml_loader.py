@@ -4,7 +4,8 @@
 - `!include PATH` puts the content of another YAML file at that node.
 - A top-level `extends: PATH` (or a list of paths) starts from those files, merged in order,
   and lays this file over them. Paths are relative to the file that names them.
-- A later file or an override replaces values; mappings are merged key by key.
+- A later file or an override replaces values; mappings are merged key by key. An override's
+  value may come from a file: `KEY=@PATH` (relative to the working folder).
 - `origins` remembers, for every key path, the file or override that gave it, so an error
   can name where a bad value came from.
 """
@@ -103,13 +104,17 @@ def merge(base: Any, overlay: Any, base_origins: Origins, overlay_origins: Origi
 
 
 def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
-    """'env.rewards.delta_v.weight=0.01' -> (('env', 'rewards', 'delta_v', 'weight'), 0.01)."""
+    """'env.rewards.delta_v.weight=0.01' -> (('env', 'rewards', 'delta_v', 'weight'), 0.01);
+    'env.filters=@experiments/parts/rta.yaml' takes the value from that YAML file."""
     if "=" not in text:
         raise ExperimentError("an override must read KEY=VALUE", key="--set", given=text)
     key, raw = text.split("=", 1)
     parts = tuple(key.strip().split("."))
     if not all(parts):
         raise ExperimentError("an override key is a dotted path of names", key="--set", given=text)
+    if raw.strip().startswith("@"):
+        value, _ = _read(Path(raw.strip()[1:]), ())
+        return parts, value
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:

@@ -260,3 +260,22 @@ def test_a_command_whose_next_state_is_safe_passes_the_plugin_unchanged():
         _, _, _, _, info = env.step(desired)
         np.testing.assert_array_equal(env.pipeline.last_signals["rta"]["force"], desired)
         assert not info["rta_intervened"].any() and not info["rta_correction"].any()
+
+
+def test_the_filter_joins_any_experiment_from_its_file_and_can_be_switched_off():
+    """`--set env.filters=@experiments/parts/rta.yaml` (evaluating a policy trained without it) and
+    `--set env.filters.rta.enabled=false` (a policy trained with it, alone): the same plant."""
+    added = load_experiment(EXPERIMENTS / "inspection_binary.yaml", [f"env.filters=@{EXPERIMENTS / 'parts/rta.yaml'}"])
+    assert added.to_plain()["env"] == load_experiment(RTA).to_plain()["env"]
+    with pytest.raises(ExperimentError, match="file not found"):
+        load_experiment(RTA, ["env.filters=@no/such/file.yaml"])
+    outcomes = {}
+    for enabled in (True, False):
+        env = make_env(load_experiment(RTA, [f"env.filters.rta.enabled={str(enabled).lower()}"]), num_envs=50, seed=0)
+        obs, _ = env.reset(seed=0)
+        seen = set()
+        for _ in range(200):
+            obs, _, terminated, truncated, info = env.step(toward(obs))
+            seen |= set(info["outcome"][terminated | truncated])
+        outcomes[enabled] = seen
+    assert "crash" in outcomes[False] and "crash" not in outcomes[True]

@@ -37,6 +37,8 @@ class RtaParams(Params):
     brake_margin: float = Field(gt=0, description="eps, N: thrust kept in reserve for braking and for the backup's push")
     rest_margin: float = Field(gt=0, description="delta, m: how far inside the shell a braked deputy comes to rest")
     safe_starts: bool = Field(False, description="an episode that starts outside the safe set is an error")
+    enabled: bool = Field(True, description="false: every force passes unchanged (the policy alone, still "
+                                            "flagging states outside the safe set)")
 
 
 class InspectionRta(Filter):
@@ -48,6 +50,7 @@ class InspectionRta(Filter):
     Params = RtaParams
     simulator_interface = GuardedPlant
     correction_label = "summed |u - u_desired| [N]"
+    tunable = ("enabled",)
 
     @classmethod
     def inputs(cls, params: RtaParams) -> dict[str, str]:
@@ -100,7 +103,10 @@ class InspectionRta(Filter):
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
             raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
                              f"position {x[first, :3].tolist()} m, velocity {x[first, 3:].tolist()} m/s")
-        unsafe = ~model.in_safe_set(x @ model.phi.T + desired @ model.gamma.T)
+        if p.enabled:
+            unsafe = ~model.in_safe_set(x @ model.phi.T + desired @ model.gamma.T)
+        else:
+            unsafe = np.zeros(len(x), dtype=bool)
         force = desired.copy()
         if unsafe.any():
             x_u = x[unsafe]
