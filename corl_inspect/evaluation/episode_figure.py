@@ -2,7 +2,7 @@
 
 Figure: the 3-D path around the origin coloured by time (cyan at the start), the light
 direction, points done (green) or not (red) at the end; over time the progress in %, position,
-velocity and actions. Animation: the path growing, points changing colour, the light turning.
+velocity and actions, and each safety filter's interventions (the steps it changed the command). Animation: the path growing, points changing colour, the light turning.
 """
 from __future__ import annotations
 
@@ -54,10 +54,17 @@ def episode_figure(r: EpisodeRecord, path: Path, title: str) -> Path:
     ax3d.set_title(f"{title}\nepisode {r.episode}: {r.outcome} (orange: light at the end)")
     panels = [("inspected [%]", None if r.progress is None else r.progress[:, None] * 100),
               ("position [m]", r.position), ("velocity [m/s]", r.velocity), ("action", r.actions)]
+    panels += [(f"{key} intervened", flags[:, None].astype(float)) for key, flags in r.interventions.items()]
     panels = [(label, data) for label, data in panels if data is not None]
     for k, (label, data) in enumerate(panels):
         ax = fig.add_subplot(len(panels), 2, 2 * k + 2)
-        for j in range(data.shape[1]):
+        if label.endswith(" intervened"):  # a flag per step: shaded where the filter acted
+            ax.fill_between(r.time, 0, data[:, 0], step="pre", color="tab:red", alpha=0.6, lw=0)
+            ax.set_ylim(0, 1.05)
+            ax.set_yticks([0, 1])
+            ax.text(0.01, 0.8, f"{int(data[1:, 0].sum())} of {len(data) - 1} steps", transform=ax.transAxes,
+                    fontsize=7)
+        for j in range(data.shape[1] if not label.endswith(" intervened") else 0):
             ax.plot(r.time, data[:, j], lw=1, label=AXES[j] if data.shape[1] == 3 else None)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

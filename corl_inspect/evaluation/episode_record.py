@@ -22,9 +22,10 @@ class EpisodeRecord:
     velocity: np.ndarray | None
     progress: np.ndarray | None  # (T,) fraction
     light: np.ndarray | None  # (T, 3)
-    actions: np.ndarray  # (T, k), the action taken after each recorded state (last row repeats)
+    actions: np.ndarray  # (T, k), the action taken after each recorded state (zeros at the end)
     points: np.ndarray | None  # (N, 3)
     done: np.ndarray | None  # (T, N) bool
+    interventions: dict[str, np.ndarray]  # filter key -> (T,) bool: it changed the command that led here
 
 
 def record_episodes(experiment: Experiment, policy: Policy, episodes: list[int], seed: int) -> list[EpisodeRecord]:
@@ -34,21 +35,22 @@ def record_episodes(experiment: Experiment, policy: Policy, episodes: list[int],
     env = ExperimentVectorEnv(experiment, num_envs=max(episodes) + 1, seed=seed)
     chosen = np.array(episodes)
     obs, info = env.reset(seed=seed)
-    frames = [_frame(info, env.pipeline.last_signals, spec, chosen)]
+    filters = [c.key for c in experiment.section("filters")]
+    frames = [_frame(info, env.pipeline.last_signals, spec, chosen, filters)]
     end = np.full(len(chosen), -1)
     outcome = [""] * len(chosen)
     while (end < 0).any():
         action = np.asarray(policy(obs))
         frames[-1]["actions"] = action[chosen]
         obs, _, terminated, truncated, info = env.step(action)
-        frames.append(_frame(info, env.pipeline.last_signals, spec, chosen))
+        frames.append(_frame(info, env.pipeline.last_signals, spec, chosen, filters))
         for i in np.flatnonzero((terminated | truncated)[chosen] & (end < 0)):
             end[i], outcome[i] = len(frames) - 1, str(info["outcome"][chosen[i]])
     frames[-1]["actions"] = np.zeros_like(frames[0]["actions"])
     return [_record(frames[: end[i] + 1], i, int(e), outcome[i]) for i, e in enumerate(chosen)]
 
 
-def _frame(info, signals, spec: EpisodeFigureSpec, chosen) -> dict:
+def _frame(info, signals, spec: EpisodeFigureSpec, chosen, filters: list[str]) -> dict:
     def grab(key):
         return None if key is None else np.array(info[key])[chosen]
 
@@ -59,6 +61,7 @@ def _frame(info, signals, spec: EpisodeFigureSpec, chosen) -> dict:
         "time": grab("time") if "time" in info else grab("episode_step"),
         "position": grab(spec.position), "velocity": grab(spec.velocity), "progress": grab(spec.progress),
         "light": grab(spec.light_direction), "points": signal(spec.points), "done": signal(spec.points_done),
+        "interventions": {key: grab(f"{key}_intervened") for key in filters},
     }
 
 
@@ -67,5 +70,6 @@ def _record(frames: list[dict], i: int, episode: int, outcome: str) -> EpisodeRe
         return None if frames[0][key] is None else np.stack([f[key][i] for f in frames])
 
     points = None if frames[0]["points"] is None else frames[0]["points"][i]
+    interventions = {key: np.stack([f["interventions"][key][i] for f in frames]) for key in frames[0]["interventions"]}
     return EpisodeRecord(episode, outcome, stack("time"), stack("position"), stack("velocity"), stack("progress"),
-                         stack("light"), stack("actions"), points, stack("done"))
+                         stack("light"), stack("actions"), points, stack("done"), interventions)
