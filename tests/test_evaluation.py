@@ -9,6 +9,7 @@ from corl_inspect import ExperimentError
 from corl_inspect.cli import main
 from corl_inspect.evaluation.evaluate import evaluate_run
 from corl_inspect.run_folder import RunFolder
+from tests.conftest import ROOT
 
 
 def read_rows(path):
@@ -171,3 +172,18 @@ def test_compare_refuses_a_bad_reference_file(evaluated, tmp_path, text, key):
         compare_runs([evaluated[0]], tmp_path / "out", reference=reference, printer=lambda line: None)
     assert str(reference) in str(err.value) and (key is None or key in str(err.value))
     assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_a_filter_added_at_evaluation_is_in_the_summary(evaluated, tmp_path):
+    """`evaluate --set env.filters=@experiments/parts/rta.yaml` on a run trained without it: its
+    interventions join the summary's metrics, and no episode crashes or is lost."""
+    run = tmp_path / "smoke"
+    shutil.copytree(evaluated[0], run, ignore=shutil.ignore_patterns("eval"))
+    summary = evaluate_run(run, episodes=6, reps=200, printer=lambda line: None,
+                           overrides=[f"env.filters=@{ROOT / 'experiments/parts/rta.yaml'}"])
+    assert {"rta_interventions", "rta_correction"} <= set(summary["metrics"])
+    assert summary["metrics"]["rta_correction"]["label"] == "rta: summed correction [N]"
+    assert summary["outcome_rates"]["crash"] == summary["outcome_rates"]["lost"] == 0.0
+    assert summary["overrides"][-1].startswith("env.filters=@")
+    rows = read_rows(run / "eval" / "episodes.csv")
+    assert all("rta_interventions" in r for r in rows)

@@ -22,7 +22,7 @@ HALF_THRUST = """
         '''Clips each axis of a control to +-limit: a stand-in for a real safety filter.'''
         name = "clip_control"
         Params = HalfParams
-        correction_label = "summed |u - u_desired| [N]"
+        correction_label = "summed correction [N]"
 
         @classmethod
         def inputs(cls, params):
@@ -86,7 +86,7 @@ def test_the_simulator_gets_the_filtered_controls(tmp_path, clip_module):
 def test_interventions_are_episode_metrics_without_any_yaml(tmp_path, clip_module):
     experiment = load_experiment(with_filter(tmp_path, FILTER))
     assert {"half_interventions", "half_correction"} <= set(experiment.episode_columns)
-    assert experiment.measure("half_correction").label == "half: summed |u - u_desired| [N]"
+    assert experiment.measure("half_correction").label == "half: summed correction [N]"
     full = lambda obs: np.ones((len(obs), 3))  # noqa: E731 - every step intervenes
     rows = first_episodes(experiment, 3, seed=5, policy=full)
     for row in rows:

@@ -28,15 +28,15 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     run = RunFolder(Path(run_dir))
     seeds = run.seeds()
     chosen = {s.seed: s.checkpoint(checkpoint) for s in seeds}  # every checkpoint exists before anything runs
-    experiments = {s.seed: s.experiment() for s in seeds}
-    first = experiments[seeds[0].seed]
+    # the env each seed is evaluated in (its own file, the evaluation overrides, then `overrides`)
+    experiments = {s.seed: evaluation_experiment(s.experiment(), overrides) for s in seeds}
+    first = experiments[seeds[0].seed]  # its metrics (a filter added by an override included) head the summary
     start_seed = seed if seed is not None else first.evaluation_seed
     rows: list[dict[str, Any]] = []
     started = time.perf_counter()
     for s in seeds:
         t0 = time.perf_counter()
-        result = first_episodes(evaluation_experiment(experiments[s.seed], overrides), episodes, start_seed,
-                                load_policy(chosen[s.seed]))
+        result = first_episodes(experiments[s.seed], episodes, start_seed, load_policy(chosen[s.seed]))
         for r in result:
             rows.append({"seed": s.seed, "episode": r.pop("copy"), "checkpoint": chosen[s.seed].name, **r})
         printer(f"seed {s.seed}: {episodes} episodes from {chosen[s.seed].relative_to(run.path)} "

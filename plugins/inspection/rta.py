@@ -49,7 +49,7 @@ class InspectionRta(Filter):
     name = "inspection_rta"
     Params = RtaParams
     simulator_interface = GuardedPlant
-    correction_label = "summed |u - u_desired| [N]"
+    correction_label = "summed correction [N]"  # |u - u_desired| summed over the episode
     tunable = ("enabled",)
 
     @classmethod
