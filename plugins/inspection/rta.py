@@ -98,15 +98,13 @@ class InspectionRta(Filter):
         p, model = self.params, self.model
         x = np.concatenate([read_signal(signals, p.position), read_signal(signals, p.velocity)], axis=1)
         desired = read_signal(signals, p.control)
-        outside = ~model.in_safe_set(x)
+        # one pass over the state and the state the desired force leads to (a call costs more than a row)
+        safe = model.in_safe_set(np.concatenate([x, x @ model.phi.T + desired @ model.gamma.T]))
+        outside, unsafe = ~safe[:len(x)], ~safe[len(x):] & p.enabled
         if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
             raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
                              f"position {x[first, :3].tolist()} m, velocity {x[first, 3:].tolist()} m/s")
-        if p.enabled:
-            unsafe = ~model.in_safe_set(x @ model.phi.T + desired @ model.gamma.T)
-        else:
-            unsafe = np.zeros(len(x), dtype=bool)
         force = desired.copy()
         if unsafe.any():
             x_u = x[unsafe]
