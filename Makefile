@@ -59,11 +59,24 @@ results-%: install
 .PHONY: quickstart-results
 quickstart-results: results-quickstart
 
-# Everything docs/results.md shows but the ablations (about 2.5 hours on 2 cores, run one after another).
-REPRODUCE := quickstart quickstart_blinn_phong tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
-.PHONY: reproduce compare-results
+# Everything docs/results.md shows but the ablations (about 2.7 hours on 2 cores, run one after another).
+REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
+.PHONY: reproduce compare-results safety-results
 reproduce: $(addprefix results-,$(REPRODUCE))
-	$(MAKE) compare-results
+	$(MAKE) compare-results safety-results
+
+# docs/results.md, "Safety": each quickstart policy evaluated the other way round, the RTA filter
+# added to the policies trained without it and switched off for those trained with it (100
+# episodes per seed each); the runs' own eval/ is restored afterwards.
+define other_way
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set $(2)
+	rm -rf results/safety/$(3) && mkdir -p results/safety/$(3)
+	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/safety/$(3)/
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
+endef
+safety-results: install
+	$(call other_way,quickstart,env.filters=@experiments/parts/rta.yaml,quickstart_with_rta)
+	$(call other_way,quickstart_rta,env.filters.rta.enabled=false,quickstart_rta_without_rta)
 
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong

@@ -26,6 +26,10 @@ def _experiment_args(parser: argparse.ArgumentParser) -> None:
 
 def _check(args) -> int:
     experiment = load_experiment(args.experiment, args.overrides)
+    if experiment.algorithm is not None:  # what RLlib alone can check (algorithm.rllib), as train would
+        from corl_inspect.training.ppo_config import ppo_config
+
+        ppo_config(experiment)
     print(experiment.to_yaml(), end="")
     return 0
 
@@ -99,7 +103,7 @@ def _export(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="corl-inspect", description="Spacecraft-inspection RL experiments.")
     sub = parser.add_subparsers(dest="command", required=True)
-    check = sub.add_parser("check", help="validate an experiment and print it resolved")
+    check = sub.add_parser("check", help="validate an experiment (its PPO settings through RLlib too) and print it resolved")
     _experiment_args(check)
     check.set_defaults(run=_check)
     roll = sub.add_parser("rollout", help="run random-policy episodes and summarise them")

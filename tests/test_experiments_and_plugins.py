@@ -90,3 +90,9 @@ def test_cli_reports_a_bad_file_in_one_line(capsys, tmp_path):
     assert main(["rollout", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "bad.yaml" in err and "env.simulator.step_size" in err
+
+
+def test_cli_check_asks_rllib_about_what_only_rllib_knows(capsys):
+    assert main(["check", str(BINARY), "--set", "algorithm.rllib={training: {grad_clipp: 1.0}}"]) == 2
+    err = capsys.readouterr().err
+    assert "algorithm.rllib.training" in err and "RLlib refused it" in err
