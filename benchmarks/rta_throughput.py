@@ -1,6 +1,6 @@
 """What the RTA filter costs: env-steps per second with and without it, in the same process.
 
-    .venv/bin/python benchmarks/rta_throughput.py [--seconds 3] [--sizes 1 1024]
+    PYTHONPATH=. .venv/bin/python -m benchmarks.rta_throughput [--seconds 3] [--sizes 1 1024]
 
 For each illumination model, the paper's experiment and the same with `experiments/parts/rta.yaml`
 under `env.filters` (everything else equal), at each size, under uniform random actions drawn
