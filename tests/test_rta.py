@@ -279,3 +279,12 @@ def test_the_filter_joins_any_experiment_from_its_file_and_can_be_switched_off()
             seen |= set(info["outcome"][terminated | truncated])
         outcomes[enabled] = seen
     assert "crash" in outcomes[False] and "crash" not in outcomes[True]
+
+
+def test_the_compiled_rows_are_the_models_rows(model):
+    from plugins.inspection.rta_rows_kernel import constraint_rows_compiled
+
+    x = shell_states(model, 100_000, np.random.default_rng(7))
+    x = np.concatenate([x, np.random.default_rng(8).normal(0, 300, (2000, 6))])  # and states outside the set
+    for reference, compiled in zip(model.constraint_rows(x), constraint_rows_compiled(model, x)):
+        np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-9)

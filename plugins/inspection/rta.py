@@ -20,6 +20,7 @@ from corl_inspect.plugin import BuildContext, ComponentKey, Filter, Params, Sign
 from plugins.inspection.chief import GuardedPlant
 from plugins.inspection.rta_model import RtaModel
 from plugins.inspection.rta_qp import nearest_allowed
+from plugins.inspection.rta_rows_kernel import constraint_rows_compiled
 
 
 class SpeedLimit(Params):
@@ -67,7 +68,8 @@ class InspectionRta(Filter):
         self.max_thrust = float(space.high[0])
         crash, lost = self._done(context, "crash", params.crash), self._done(context, "lost", params.lost)
         self.model = RtaModel(
-            np.asarray(sim.state_matrix, dtype=float), np.asarray(sim.input_matrix, dtype=float), self.max_thrust,
+            np.ascontiguousarray(sim.state_matrix, dtype=float), np.ascontiguousarray(sim.input_matrix, dtype=float),
+            self.max_thrust,
             crash_radius=float(sim.chief_radius) + crash.buffer, lost_radius=lost.max_distance,
             speed_base=params.speed_limit.base, speed_per_distance=params.speed_limit.per_distance,
             brake_margin=params.brake_margin, rest_margin=params.rest_margin)
@@ -108,7 +110,7 @@ class InspectionRta(Filter):
         force = desired.copy()
         if unsafe.any():
             x_u = x[unsafe]
-            allowed, status = nearest_allowed(desired[unsafe], *model.constraint_rows(x_u))
+            allowed, status = nearest_allowed(desired[unsafe], *constraint_rows_compiled(model, x_u))
             none = status < 0  # no allowed force (only outside the safe set): brake as hard as the box allows
             if none.any():
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))

@@ -60,8 +60,9 @@ class RtaModel:
         n = -np.linalg.solve(h, self.phi[3:])  # (3, 6): u_n(x) = n @ x
         b = self.phi + self.gamma @ n  # the brake successor, velocity rows 0
         derived = {
-            "g": g, "h_inv": np.linalg.inv(h), "n": n, "p": b[:3], "n_gamma": n @ self.gamma, "k": b[:3] @ self.gamma,
+            "g": np.ascontiguousarray(g), "h_inv": np.linalg.inv(h), "n": n, "p": b[:3], "n_gamma": n @ self.gamma, "k": b[:3] @ self.gamma,
             "sigma_g": float(np.linalg.norm(g, 2)), "sigma_h": float(np.linalg.norm(h, 2)),
+            "sigma_k": float(np.linalg.norm(b[:3] @ self.gamma, 2)),
             "mid": 0.5 * (self.crash_radius + self.lost_radius),
         }
         for key, value in derived.items():
@@ -132,7 +133,7 @@ class RtaModel:
         n2, rest = _unit(rest_b)
         k2 = n2 @ self.k
         base2 = np.einsum("ij,ij->i", k2, u_b)
-        sigma_k = float(np.linalg.norm(self.k, 2))
+        sigma_k = self.sigma_k
         a[:, 8], c[:, 8] = -k2, rest - base2 - self.crash_radius - self.rest_margin - MARGIN_M
         a[:, 9] = k2
         c[:, 9] = (self.lost_radius - self.rest_margin - MARGIN_M - rest + base2
