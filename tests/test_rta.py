@@ -288,3 +288,10 @@ def test_the_compiled_rows_are_the_models_rows(model):
     x = np.concatenate([x, np.random.default_rng(8).normal(0, 300, (2000, 6))])  # and states outside the set
     for reference, compiled in zip(model.constraint_rows(x), constraint_rows_compiled(model, x)):
         np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-9)
+
+
+def test_a_row_without_a_normal_is_no_loophole(model):
+    """At the origin the rows' directions are undefined: the solver must not count them as met."""
+    x = np.zeros((1, 6))
+    force, status = nearest_allowed(np.array([[0.3, 0.0, 0.0]]), *model.constraint_rows(x))
+    assert status[0] == -1

@@ -8,7 +8,8 @@ radius and inside the lost radius, under the speed limit v0 + v1 |p|, and always
 one step inside that shell; from every state in it the filter finds an allowed force, so every
 enforced constraint holds at every step of the exact discrete-time plant. The plant (the exact
 step) comes from the simulator, the thrust limit from the actuator it guards, the radii from the
-crash and lost dones: nothing is a second copy in the file.
+crash and lost dones when the env is built: nothing is a second copy in the file (changing
+`dones.crash.buffer` or `dones.lost.max_distance` at run time does not move the filter's walls).
 """
 from __future__ import annotations
 
@@ -102,7 +103,8 @@ class InspectionRta(Filter):
         desired = read_signal(signals, p.control)
         # one pass over the state and the state the desired force leads to (a call costs more than a row)
         safe = model.in_safe_set(np.concatenate([x, x @ model.phi.T + desired @ model.gamma.T]))
-        outside, unsafe = ~safe[:len(x)], ~safe[len(x):] & p.enabled
+        within = (np.abs(desired) <= self.max_thrust).all(axis=1)  # the box too: not only the next state
+        outside, unsafe = ~safe[:len(x)], (~safe[len(x):] | ~within) & p.enabled
         if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
             raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
@@ -111,7 +113,9 @@ class InspectionRta(Filter):
         if unsafe.any():
             x_u = x[unsafe]
             allowed, status = nearest_allowed(desired[unsafe], *constraint_rows_compiled(model, x_u))
-            none = status < 0  # no allowed force (only outside the safe set): brake as hard as the box allows
+            # no allowed force: outside the safe set brake as hard as the box allows; inside it (a
+            # degenerate solve) the backup, which is allowed there
+            none = status < 0
             if none.any():
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)

@@ -123,7 +123,7 @@ class RtaModel:
         base = np.einsum("ij,ij->i", g1, u_b)
         a[:, 0], c[:, 0] = -g1, dist - base - self.crash_radius - MARGIN_M
         a[:, 1] = g1
-        c[:, 1] = self.lost_radius - MARGIN_M - dist + base - (self.sigma_g * reach) ** 2 / (2 * dist)
+        c[:, 1] = self.lost_radius - MARGIN_M - dist + base - (self.sigma_g * reach) ** 2 / (2 * np.maximum(dist, 1e-300))
         # next brake within the box less eps: N x' = N x'_b + N Gamma (u - u_b)
         brake_b = nxt @ self.n.T - u_b @ self.n_gamma.T
         a[:, 2:5], c[:, 2:5] = self.n_gamma, u_max - eps - MARGIN_N - brake_b

@@ -4,7 +4,9 @@
     minimise |u - u_desired|^2  subject to  A u <= c,  |u - centre| <= radius
 
 One row at a time in machine code (numba). A desired command that already meets every
-constraint is returned unchanged. Otherwise a working set grows from the constraints that the
+constraint is returned unchanged. Exact up to the feasibility tolerance (1e-10 N): candidate faces
+of nearly parallel planes are skipped, which can only give a slightly farther command, still
+checked against every constraint, or none (status -1). Otherwise a working set grows from the constraints that the
 desired command violates: the problem with only those constraints is solved exactly by listing
 its candidate faces (the projection of u_desired onto the affine hull of every set of at most
 three planes, onto the sphere, onto each circle where the sphere meets a plane and onto the two
@@ -24,12 +26,12 @@ FEASIBLE_TOL = 1e-10  # N: how far a candidate may sit outside a constraint (row
 
 @njit(cache=True, nogil=True)
 def _meets(u, a, c, centre, radius, rows, use_ball):  # pragma: no cover - compiled
-    for i in range(a.shape[0]):
-        if rows[i] and a[i, 0] * u[0] + a[i, 1] * u[1] + a[i, 2] * u[2] > c[i] + FEASIBLE_TOL:
+    for i in range(a.shape[0]):  # written as "not <=" so that a NaN counts as a violation
+        if rows[i] and not a[i, 0] * u[0] + a[i, 1] * u[1] + a[i, 2] * u[2] <= c[i] + FEASIBLE_TOL:
             return False
     if use_ball:
         d = np.sqrt((u[0] - centre[0]) ** 2 + (u[1] - centre[1]) ** 2 + (u[2] - centre[2]) ** 2)
-        if d > radius + FEASIBLE_TOL:
+        if not d <= radius + FEASIBLE_TOL:
             return False
     return True
 
@@ -196,13 +198,18 @@ def _solve_rows(targets, a, c, centres, radii, out, status):  # pragma: no cover
 
 def nearest_allowed(desired: np.ndarray, a: np.ndarray, c: np.ndarray, centre: np.ndarray, radius: np.ndarray):
     """(commands (E, 3), status (E,)): 1 unchanged, 0 changed, -1 no command meets the constraints
-    (the command is then undefined). Rows of `a` are normalised here to unit length."""
+    (the command is then undefined). Rows of `a` are normalised here to unit length; a row with no
+    normal (0 <= c) is met by every command if c >= 0 and by none if c < 0 (or c is NaN)."""
     norm = np.linalg.norm(a, axis=2)
-    a_unit = np.ascontiguousarray(a / norm[..., None])
-    c_unit = np.ascontiguousarray(c / norm)
+    degenerate = ~(norm > 1e-300)
+    void = (degenerate & ~(c >= 0)).any(axis=1)  # a row no command can meet
+    safe_norm = np.where(degenerate, 1.0, norm)
+    a_unit = np.ascontiguousarray(np.where(degenerate[..., None], np.array([1.0, 0.0, 0.0]), a / safe_norm[..., None]))
+    c_unit = np.ascontiguousarray(np.where(degenerate, 1e300, c / safe_norm))
     out = np.empty_like(desired, dtype=np.float64)
     status = np.empty(len(desired), dtype=np.int64)
     _solve_rows(np.ascontiguousarray(desired, dtype=np.float64), a_unit, c_unit,
                 np.ascontiguousarray(centre, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64),
                 out, status)
+    status[void] = -1
     return out, status
