@@ -76,6 +76,7 @@ define other_way
 endef
 safety-results: install
 	$(call other_way,quickstart,env.filters=@experiments/parts/rta.yaml,quickstart_with_rta)
+	$(call other_way,quickstart_blinn_phong,env.filters=@experiments/parts/rta.yaml,quickstart_blinn_phong_with_rta)
 	$(call other_way,quickstart_rta,env.filters.rta.enabled=false,quickstart_rta_without_rta)
 	$(call other_way,quickstart_rta_penalty,env.filters.rta.enabled=false,quickstart_rta_penalty_without_rta)
 
