@@ -47,29 +47,36 @@ def _scene(ax, r: EpisodeRecord, upto: int) -> None:
     ax.set_zlabel("z [m]")
 
 
+def _flags(ax, time: np.ndarray, flags: np.ndarray, label: str) -> None:
+    """A flag per step (a filter changed the command that led to it), shaded where it is set."""
+    ax.fill_between(time, 0, flags.astype(float), step="pre", color="tab:red", alpha=0.6, lw=0)
+    ax.set_ylim(0, 1.05)
+    ax.set_yticks([0, 1])
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+    ax.text(0.01, 0.8, f"{int(flags[1:].sum())} of {len(flags) - 1} steps", transform=ax.transAxes, fontsize=7)
+
+
 def episode_figure(r: EpisodeRecord, path: Path, title: str) -> Path:
     fig = plt.figure(figsize=(14, 7.5))
     ax3d = fig.add_subplot(1, 2, 1, projection="3d")
     _scene(ax3d, r, len(r.position) - 1)
     ax3d.set_title(f"{title}\nepisode {r.episode}: {r.outcome} (orange: light at the end)")
-    panels = [("inspected [%]", None if r.progress is None else r.progress[:, None] * 100),
+    series = [("inspected [%]", None if r.progress is None else r.progress[:, None] * 100),
               ("position [m]", r.position), ("velocity [m/s]", r.velocity), ("action", r.actions)]
-    panels += [(f"{key} intervened", flags[:, None].astype(float)) for key, flags in r.interventions.items()]
-    panels = [(label, data) for label, data in panels if data is not None]
-    for k, (label, data) in enumerate(panels):
-        ax = fig.add_subplot(len(panels), 2, 2 * k + 2)
-        if label.endswith(" intervened"):  # a flag per step: shaded where the filter acted
-            ax.fill_between(r.time, 0, data[:, 0], step="pre", color="tab:red", alpha=0.6, lw=0)
-            ax.set_ylim(0, 1.05)
-            ax.set_yticks([0, 1])
-            ax.text(0.01, 0.8, f"{int(data[1:, 0].sum())} of {len(data) - 1} steps", transform=ax.transAxes,
-                    fontsize=7)
-        for j in range(data.shape[1] if not label.endswith(" intervened") else 0):
+    series = [(label, data) for label, data in series if data is not None]
+    rows = len(series) + len(r.interventions)
+    for k, (label, data) in enumerate(series):
+        ax = fig.add_subplot(rows, 2, 2 * k + 2)
+        for j in range(data.shape[1]):
             ax.plot(r.time, data[:, j], lw=1, label=AXES[j] if data.shape[1] == 3 else None)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         if data.shape[1] == 3:
             ax.legend(loc="upper right", fontsize=7, ncol=3)
+    for k, (key, flags) in enumerate(r.interventions.items(), start=len(series)):
+        ax = fig.add_subplot(rows, 2, 2 * k + 2)
+        _flags(ax, r.time, flags, f"{key} intervened")
     fig.axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
