@@ -1,8 +1,8 @@
 """`corl-inspect`: the command line.
 
-    corl-inspect check EXPERIMENT [--set KEY=VALUE ...]       validate, print the resolved file
+    corl-inspect check EXPERIMENT [--set KEY=VALUE ...] [--list-modules]   validate, print the resolved file
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
-    corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A] [--resume]
+    corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
     corl-inspect compare RUN_DIR [RUN_DIR ...] --output DIR [--reference FILE]
@@ -25,6 +25,14 @@ def _experiment_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _check(args) -> int:
+    from corl_inspect.imports import experiment_modules
+
+    # the code that loading will run, said before it runs (a file from elsewhere can be read first)
+    modules = experiment_modules(args.experiment, args.overrides)
+    print("# imports (code that runs when this experiment loads):", *(f"#   {m.line()}" for m in modules), sep="\n",
+          file=sys.stdout if args.list_modules else sys.stderr, flush=True)
+    if args.list_modules:
+        return 0
     experiment = load_experiment(args.experiment, args.overrides)
     if experiment.algorithm is not None:  # what RLlib alone can check (algorithm.rllib), as train would
         from corl_inspect.training.ppo_config import ppo_config
@@ -59,7 +67,8 @@ def _train(args) -> int:
     experiment = load_experiment(args.experiment, overrides)
     from corl_inspect.training.sweep import train
 
-    results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose)
+    results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose,
+                    insecure_cluster=args.insecure_cluster)
     return 0 if all(r.status != "ERROR" for r in results) else 1
 
 
@@ -105,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     check = sub.add_parser("check", help="validate an experiment (its PPO settings through RLlib too) and print it resolved")
     _experiment_args(check)
+    check.add_argument("--list-modules", action="store_true",
+                       help="only list the modules the experiment would import, importing none of them")
     check.set_defaults(run=_check)
     roll = sub.add_parser("rollout", help="run random-policy episodes and summarise them")
     _experiment_args(roll)
@@ -117,8 +128,11 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--seeds", type=int, nargs="+", help="seeds to train (default: the experiment's training.seeds)")
     tr.add_argument("--timesteps", type=int, help="env steps per seed (default: training.timesteps)")
     tr.add_argument("--output", default="runs", help="folder for run folders (default runs/)")
-    tr.add_argument("--address", help="an existing Ray cluster: 'auto' or ray://host:port (default: RAY_ADDRESS, "
-                                      "else Ray embedded on this machine)")
+    tr.add_argument("--address", help="an existing Ray cluster, HOST:PORT of its head or 'auto' (default: "
+                                      "RAY_ADDRESS, else Ray embedded on this machine, on loopback only); it must "
+                                      "require Ray's token (docs/security.md)")
+    tr.add_argument("--insecure-cluster", action="store_true",
+                    help="connect to a cluster that does not require a token (anyone who reaches it runs code on it)")
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
     tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
     tr.set_defaults(run=_train)

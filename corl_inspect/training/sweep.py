@@ -37,10 +37,13 @@ def trial_cpus(experiment: Experiment) -> int:
     return 1 + experiment.algorithm.num_env_runners
 
 
-def _init_ray(address: str | None, quiet: bool) -> None:
+def _init_ray(address: str | None, quiet: bool, insecure_cluster: bool = False,
+              printer: Callable[[str], None] = print) -> None:
     import logging
 
     import ray
+
+    from corl_inspect.training.cluster_access import check_cluster, keep_embedded_on_loopback
 
     for key, value in QUIET_ENV.items():
         os.environ.setdefault(key, value)
@@ -48,18 +51,18 @@ def _init_ray(address: str | None, quiet: bool) -> None:
         return
     kwargs = dict(include_dashboard=False, log_to_driver=not quiet, logging_level=logging.ERROR)
     if address:
+        check_cluster(address, insecure_cluster, printer)  # refuses a cluster that does not require the token
         ray.init(address=address, **kwargs)
     else:
-        # embedded Ray serves this machine alone: keep it on the loopback address (Ray's
-        # switch for that is named after the platforms where it is the default)
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+        keep_embedded_on_loopback()  # embedded Ray serves this machine alone
         ray.init(address="local", **kwargs)  # a new instance, never a stray cluster left on the machine
     logging.getLogger("ray.rllib").setLevel(logging.ERROR)
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
 
 
 def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
-          printer: Callable[[str], None] = print, quiet: bool = True) -> list[SeedResult]:
+          printer: Callable[[str], None] = print, quiet: bool = True,
+          insecure_cluster: bool = False) -> list[SeedResult]:
     from ray import tune
 
     from corl_inspect.training.algorithm import ExperimentPPO
@@ -79,7 +82,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     folder.parent.mkdir(parents=True, exist_ok=True)
 
     address = address or os.environ.get("RAY_ADDRESS")
-    _init_ray(address, quiet)
+    _init_ray(address, quiet, insecure_cluster, printer)
     import ray
 
     cpus = int(ray.cluster_resources().get("CPU", 0))
