@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
+import yaml
+
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import load_experiment
@@ -38,6 +40,8 @@ RUN_INFO_FILE = "run_info.json"
 PROGRESS_FILE = "progress.csv"
 TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
 MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
+MODULE_FILES = ("metadata.json", "class_and_ctor_args.pkl", "module_state.pkl")  # what loading the policy reads
+RLLIB_CHECKPOINT_FILE = "rllib_checkpoint.json"  # RLlib's mark of a checkpoint folder
 EVAL_DIR, REPORT_DIR, EXPORT_DIR = "eval", "report", "export"
 EPISODES_FILE, SUMMARY_JSON, SUMMARY_MD = "episodes.csv", "summary.json", "summary.md"  # in eval/
 REPORT_FILE = "report.md"  # in report/, beside the figures
@@ -107,6 +111,31 @@ class SeedFolder:
 
     def experiment(self) -> Experiment:
         return load_experiment(self.experiment_file)
+
+    def check(self) -> str:
+        """The experiment's name, once run_info.json and experiment.yaml, read as plain data, say
+        they belong to this seed; an error naming the file otherwise."""
+        info_file = self.folder / RUN_INFO_FILE
+        try:
+            info = json.loads(info_file.read_text())
+        except (OSError, ValueError) as exc:
+            raise ExperimentError(f"not a seed folder of a run: {RUN_INFO_FILE} is missing or not JSON ({exc})",
+                                  file=str(info_file), allowed="a folder written by corl-inspect train") from None
+        try:
+            data = yaml.safe_load(self.experiment_file.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise ExperimentError(f"{EXPERIMENT_FILE} cannot be read ({exc})", file=str(self.experiment_file)) from None
+        seeds = ((data or {}).get("training") or {}).get("seeds") if isinstance(data, dict) else None
+        if not isinstance(info, dict) or info.get("seed") != self.seed or seeds != [self.seed]:
+            raise ExperimentError(f"the folder {self.folder.name} does not hold seed {self.seed}'s run",
+                                  file=str(info_file), key="seed",
+                                  given=f"run_info seed {info.get('seed') if isinstance(info, dict) else None}, "
+                                        f"experiment training.seeds {seeds}",
+                                  allowed=f"seed {self.seed} in both, as corl-inspect train writes them")
+        if info.get("experiment") != data.get("name"):
+            raise ExperimentError("run_info.json and experiment.yaml name different experiments", file=str(info_file),
+                                  key="experiment", given=info.get("experiment"), allowed=str(data.get("name")))
+        return str(data["name"])
 
     # --- written by training --------------------------------------------------------------------
     def write_start(self, experiment: Experiment, run_info: dict[str, Any]) -> None:
@@ -179,6 +208,47 @@ class SeedFolder:
         return max(kept, key=score)
 
 
+def check_checkpoint(checkpoint: Path) -> Path:
+    """`checkpoint`, once it has RLlib's layout: its rllib_checkpoint.json (JSON) and the policy
+    module's files; an error naming what is missing otherwise. Nothing is unpickled."""
+    mark = checkpoint / RLLIB_CHECKPOINT_FILE
+    try:
+        json.loads(mark.read_text())
+    except (OSError, ValueError):
+        raise ExperimentError(f"not an RLlib checkpoint: {RLLIB_CHECKPOINT_FILE} is missing or not JSON",
+                              file=str(checkpoint), allowed="a checkpoint_* folder written by training") from None
+    missing = [name for name in MODULE_FILES if not (checkpoint / MODULE_PATH / name).is_file()]
+    if missing:
+        raise ExperimentError(f"the checkpoint's policy module is incomplete: {', '.join(missing)} missing",
+                              file=str(checkpoint / MODULE_PATH), allowed=", ".join(MODULE_FILES))
+    return checkpoint
+
+
+@dataclass(frozen=True)
+class LoadPlan:
+    """The checked checkpoints of a run folder, one per seed, and what loading them will read."""
+    run: "RunFolder"
+    checkpoints: dict[int, Path]
+
+    def pickles(self) -> list[Path]:
+        """The pickle files that loading the policies unpickles (code may run as they load)."""
+        return [c / MODULE_PATH / name for c in self.checkpoints.values() for name in MODULE_FILES
+                if name.endswith(".pkl")]
+
+    def describe(self) -> str:
+        """Lines saying what will be imported and unpickled, before it is (docs/security.md)."""
+        from corl_inspect.imports import experiment_modules
+
+        first = self.run.seeds()[0].experiment_file
+        modules = ", ".join(m.name for m in experiment_modules([first]))
+        text = f"loading {self.run.path}: imports {modules} (the experiment's plugins)"
+        if self.checkpoints:
+            chosen = ", ".join(f"{seed_dir_name(seed)}/{c.name}" for seed, c in self.checkpoints.items())
+            pickles = ", ".join(n for n in MODULE_FILES if n.endswith(".pkl"))
+            text += f"; unpickles {pickles} in {'/'.join(MODULE_PATH.parts)} of {chosen}"
+        return text + "; a run folder is code: load only one you trust (docs/security.md)"
+
+
 def write_trainer_state(checkpoint_dir: Path, state: dict[str, Any]) -> None:
     write_text(Path(checkpoint_dir) / TRAINER_STATE_FILE, json.dumps(state, indent=1))
 
@@ -215,6 +285,21 @@ class RunFolder:
             raise ExperimentError(f"not a run folder: no seed_<s>/{EXPERIMENT_FILE} inside", given=str(self.path),
                                   allowed="RUNS/<experiment> as written by corl-inspect train")
         return sorted(seeds, key=lambda s: s.seed)
+
+    def load_plan(self, which: str = "final") -> "LoadPlan":
+        """Check that this is a run folder before anything in it is imported or unpickled: each
+        seed's run_info.json and experiment.yaml (read as data) agree on the seed and the
+        experiment, and each chosen checkpoint has RLlib's layout; returns what loading will read."""
+        return LoadPlan(self, {s.seed: check_checkpoint(s.checkpoint(which)) for s in self.checked_seeds()})
+
+    def checked_seeds(self) -> list[SeedFolder]:
+        """`seeds()`, each checked (`SeedFolder.check`), all of one experiment."""
+        seeds = self.seeds()
+        names = {s.check() for s in seeds}
+        if len(names) > 1:
+            raise ExperimentError("the seed folders hold different experiments", given=str(self.path),
+                                  allowed=f"one experiment per run folder, found {sorted(names)}")
+        return seeds
 
     def output_dir(self, name: str) -> Path:
         """eval/, report/ or export/, made if missing."""

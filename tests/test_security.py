@@ -109,3 +109,80 @@ def test_ray_client_addresses_need_the_flag(address):
     said = []
     check_cluster(address, insecure=True, printer=said.append)
     assert said and "not checked" in said[0]
+
+
+def _copy_run(smoke_run, tmp_path) -> Path:
+    import shutil
+
+    run_dir, _, _ = smoke_run
+    copy = tmp_path / "smoke"
+    shutil.copytree(run_dir, copy)
+    return copy
+
+
+def _booby_trap(checkpoint: Path, marker: Path) -> None:
+    """Replace the policy's state by a pickle that writes `marker` when it is unpickled."""
+    import pickle
+
+    class Trap:
+        def __reduce__(self):
+            return (Path.write_text, (marker, "unpickled"))
+
+    from corl_inspect.run_folder import MODULE_PATH
+
+    (checkpoint / MODULE_PATH / "module_state.pkl").write_bytes(pickle.dumps(Trap()))
+
+
+@pytest.mark.parametrize("damage, problem", [
+    ("run_info", "run_info.json is missing"),
+    ("seed", "does not hold seed 0's run"),
+    ("checkpoint_mark", "not an RLlib checkpoint"),
+    ("module_file", "policy module is incomplete"),
+])
+def test_a_damaged_run_folder_is_refused_before_anything_is_unpickled(smoke_run, tmp_path, damage, problem):
+    from corl_inspect.errors import ExperimentError
+    from corl_inspect.evaluation.evaluate import evaluate_run
+    from corl_inspect.evaluation.export import export_run
+    from corl_inspect.run_folder import MODULE_PATH, RLLIB_CHECKPOINT_FILE, RunFolder
+
+    run_dir = _copy_run(smoke_run, tmp_path)
+    seed = RunFolder(run_dir).seeds()[0]
+    final = seed.checkpoints()[-1]
+    marker = tmp_path / "trap"
+    _booby_trap(final, marker)
+    if damage == "run_info":
+        (seed.folder / "run_info.json").unlink()
+    elif damage == "seed":
+        (seed.folder / "run_info.json").write_text('{"seed": 7, "experiment": "smoke"}')
+    elif damage == "checkpoint_mark":
+        (final / RLLIB_CHECKPOINT_FILE).unlink()
+    else:
+        (final / MODULE_PATH / "class_and_ctor_args.pkl").unlink()
+    before = sorted(p.relative_to(run_dir) for p in run_dir.rglob("*"))
+    for load in (lambda: evaluate_run(run_dir, episodes=2, printer=lambda _: None),
+                 lambda: export_run(run_dir, printer=lambda _: None)):
+        with pytest.raises(ExperimentError, match=problem) as exc:
+            load()
+        assert exc.value.file and str(seed.folder) in exc.value.file
+    assert not marker.exists()
+    assert sorted(p.relative_to(run_dir) for p in run_dir.rglob("*")) == before  # nothing written, nothing lost
+
+
+def test_loading_says_what_it_imports_and_unpickles(smoke_run, tmp_path):
+    """Before a run folder's policies load, the command says which modules and pickles it will
+    load; the trap shows that the pickle is indeed what runs code."""
+    from corl_inspect.evaluation.evaluate import evaluate_run
+
+    run_dir = _copy_run(smoke_run, tmp_path)
+    said = []
+    evaluate_run(run_dir, episodes=2, reps=100, printer=said.append)
+    assert "imports corl_inspect.builtin_plugins, plugins.inspection" in said[0]
+    assert "unpickles class_and_ctor_args.pkl, module_state.pkl" in said[0] and "seed_0/checkpoint_" in said[0]
+    assert "docs/security.md" in said[0]
+    marker = tmp_path / "trap"
+    from corl_inspect.run_folder import RunFolder
+
+    _booby_trap(RunFolder(run_dir).seeds()[0].checkpoints()[-1], marker)
+    with pytest.raises(Exception):
+        evaluate_run(run_dir, episodes=2, reps=100, printer=lambda _: None)
+    assert marker.read_text() == "unpickled"  # a checkpoint is code: what docs/security.md says

@@ -56,7 +56,7 @@ def read_reference(path: Path) -> dict[str, dict]:
 def run_row(run_dir: Path) -> dict:
     """What the table shows of one run: its summary (or None), seeds and env steps per seed."""
     run = RunFolder(Path(run_dir))
-    seeds = run.seeds()
+    seeds = run.checked_seeds()  # a run folder, before its experiment's plugins are imported
     progress = progress_of(seeds)
     steps = [int(float(rows[-1]["env_steps"])) for rows in progress.values() if rows]
     return {"name": run.path.name, "seeds": len(seeds), "steps": steps, "summary": run.summary(),

@@ -26,8 +26,9 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
                  seed: int | None = None, reps: int = 10_000,
                  printer: Callable[[str], None] = print) -> dict[str, Any]:
     run = RunFolder(Path(run_dir))
-    seeds = run.seeds()
-    chosen = {s.seed: s.checkpoint(checkpoint) for s in seeds}  # every checkpoint exists before anything runs
+    plan = run.load_plan(checkpoint)  # a run folder, every checkpoint complete, before anything loads
+    printer(plan.describe())
+    seeds, chosen = run.seeds(), plan.checkpoints
     # the env each seed is evaluated in (its own file, the evaluation overrides, then `overrides`)
     experiments = {s.seed: evaluation_experiment(s.experiment(), overrides) for s in seeds}
     first = experiments[seeds[0].seed]  # its metrics (a filter added by an override included) head the summary

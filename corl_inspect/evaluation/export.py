@@ -55,8 +55,9 @@ def _copy(layer: nn.Module) -> nn.Module:
 
 def export_run(run_dir: Path, checkpoint: str = "final", printer: Callable[[str], None] = print) -> list[Path]:
     run = RunFolder(Path(run_dir))
-    seeds = run.seeds()
-    chosen = {s.seed: s.checkpoint(checkpoint) for s in seeds}
+    plan = run.load_plan(checkpoint)  # a run folder, every checkpoint complete, before anything loads
+    printer(plan.describe())
+    seeds, chosen = run.seeds(), plan.checkpoints
     written = []
     for s in seeds:
         actor = plain_actor(chosen[s.seed])

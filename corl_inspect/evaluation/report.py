@@ -9,13 +9,18 @@ from corl_inspect.evaluation.curves import curve, progress_of
 from corl_inspect.evaluation.summary import summary_body
 from corl_inspect.evaluation.plots import plot_curves
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_SOURCES, REPORT_DIR, REPORT_FILE, RunFolder, SeedFolder
+from corl_inspect.run_folder import (PROGRESS_SOURCES, REPORT_DIR, REPORT_FILE, LoadPlan, RunFolder, SeedFolder,
+                                     check_checkpoint)
 
 
 def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None] = print,
                  seed: int | None = None, episodes: tuple[int, ...] = (0,), animate: bool = True) -> Path:
     run = RunFolder(Path(run_dir))
-    seeds = run.seeds()
+    seeds = run.checked_seeds()
+    drawn = _drawn_seed(seeds, seed)
+    # the episode figure runs the final policy of one seed: checked, and said, before anything loads
+    printer(LoadPlan(run, {drawn.seed: check_checkpoint(drawn.checkpoint("final"))} if drawn.checkpoints() else {})
+            .describe())
     experiment = seeds[0].experiment()
     out = run.output_dir(REPORT_DIR)
     progress = progress_of(seeds)
@@ -31,7 +36,7 @@ def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None]
         panels = [(curve(progress, f"curriculum/{c}", reps=reps), c, 1.0) for c in experiment.curricula]
         figures.append(("Curricula", plot_curves(panels, out / "curricula.png", f"{experiment.name}: curricula",
                                                  columns=min(2, len(panels)))))
-    figures += episode_figures(seeds, experiment, out, seed, episodes, animate)
+    figures += episode_figures(seeds, experiment, out, drawn, episodes, animate)
     lines = [f"# Report: {experiment.name}", "", f"Run folder `{run.path.name}`, {len(seeds)} seed(s):", ""]
     lines += [f"- seed {s.seed}: {len(progress[s.seed])} iterations, "
               f"{int(float(progress[s.seed][-1]['env_steps'])) if progress[s.seed] else 0:,} env steps, "
@@ -50,7 +55,16 @@ def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None]
     return out / REPORT_FILE
 
 
-def episode_figures(seeds: list[SeedFolder], experiment: Experiment, out: Path, seed: int | None, episodes,
+def _drawn_seed(seeds: list[SeedFolder], seed: int | None) -> SeedFolder:
+    """The seed whose episodes the report draws (`--seed`, default the first)."""
+    run = next((s for s in seeds if s.seed == seed), None) if seed is not None else seeds[0]
+    if run is None:
+        raise ExperimentError("no such seed in the run", key="--seed", given=seed,
+                              allowed=", ".join(str(s.seed) for s in seeds))
+    return run
+
+
+def episode_figures(seeds: list[SeedFolder], experiment: Experiment, out: Path, run: SeedFolder, episodes,
                     animate: bool):
     """The episode figure (and animation) of chosen evaluation starts, with the final policy."""
     from corl_inspect.evaluation.episode_figure import episode_animation, episode_figure
@@ -60,10 +74,6 @@ def episode_figures(seeds: list[SeedFolder], experiment: Experiment, out: Path, 
 
     if experiment.report.episode is None:
         return []
-    run = next((s for s in seeds if s.seed == seed), None) if seed is not None else seeds[0]
-    if run is None:
-        raise ExperimentError("no such seed in the run", key="--seed", given=seed,
-                              allowed=", ".join(str(s.seed) for s in seeds))
     if not run.checkpoints():
         return []
     evaluation = evaluation_experiment(run.experiment() if run is not seeds[0] else experiment)

@@ -76,6 +76,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
                               allowed="the --output and experiment of an earlier run")
+    if resume and any(folder.glob("seed_*/experiment.yaml")):
+        RunFolder(folder).checked_seeds()  # a run folder, before Tune unpickles its state and checkpoints
     if not resume and folder.exists() and any(folder.iterdir()):
         raise ExperimentError("the run folder exists already (use --resume to continue it, or another --output)",
                               given=str(folder))
