@@ -60,7 +60,7 @@ results-%: install
 quickstart-results: results-quickstart
 
 # Everything docs/results.md shows but the ablations (about 3 hours on 2 cores, run one after another).
-REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_penalty tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
+REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_penalty quickstart_blinn_phong_rta_penalty tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 .PHONY: reproduce compare-results safety-results
 reproduce: $(addprefix results-,$(REPRODUCE))
 	$(MAKE) compare-results safety-results
@@ -79,6 +79,7 @@ safety-results: install
 	$(call other_way,quickstart_blinn_phong,env.filters=@experiments/parts/rta.yaml,quickstart_blinn_phong_with_rta)
 	$(call other_way,quickstart_rta,env.filters.rta.enabled=false,quickstart_rta_without_rta)
 	$(call other_way,quickstart_rta_penalty,env.filters.rta.enabled=false,quickstart_rta_penalty_without_rta)
+	$(call other_way,quickstart_blinn_phong_rta_penalty,env.filters.rta.enabled=false,quickstart_blinn_phong_rta_penalty_without_rta)
 
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
