@@ -7,6 +7,7 @@
             progress.csv                   one row per training iteration (`progress_columns`)
             checkpoint_<i>/                RLlib's checkpoint, plus
                 curricula.json             the trainer's own state: curricula, env steps, iteration
+                complete.json              written once the checkpoint is whole on disk (resume starts there)
         eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`, atomically)
         report/  report.md and figures                     (`corl-inspect report`)
         export/seed_<s>/  actor.pt, actor.onnx, actor.json (`corl-inspect export`)
@@ -39,6 +40,7 @@ EXPERIMENT_FILE = "experiment.yaml"
 RUN_INFO_FILE = "run_info.json"
 PROGRESS_FILE = "progress.csv"
 TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
+CHECKPOINT_MARK_FILE = "complete.json"  # inside each checkpoint, once it is whole on disk: iteration, env steps
 MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
 MODULE_FILES = ("metadata.json", "class_and_ctor_args.pkl", "module_state.pkl")  # what loading the policy reads
 RLLIB_CHECKPOINT_FILE = "rllib_checkpoint.json"  # RLlib's mark of a checkpoint folder
@@ -139,15 +141,37 @@ class SeedFolder:
 
     # --- written by training --------------------------------------------------------------------
     def write_start(self, experiment: Experiment, run_info: dict[str, Any]) -> None:
-        """The resolved experiment with `training.seeds = [seed]`, and how the run was made."""
+        """The resolved experiment with `training.seeds = [seed]`, and how the run was made; a
+        seed that starts again (resumed, or retried) adds its session to `restarts`, keeping
+        the first session's record."""
         self.folder.mkdir(parents=True, exist_ok=True)
         data, _ = apply_override(experiment.to_plain(), {}, f"training.seeds=[{self.seed}]")
         write_text(self.experiment_file, Experiment.to_yaml_data(data))
-        write_text(self.folder / RUN_INFO_FILE, json.dumps(run_info, indent=1))
+        info_file = self.folder / RUN_INFO_FILE
+        try:
+            first = json.loads(info_file.read_text())
+        except (OSError, ValueError):
+            first = None
+        if isinstance(first, dict) and first.get("seed") == self.seed:
+            first.setdefault("restarts", []).append(run_info)
+            run_info = first
+        write_text(info_file, json.dumps(run_info, indent=1))
+
+    def restarts(self) -> list[dict[str, Any]]:
+        """The sessions after the first that trained this seed (resumes and retries)."""
+        try:
+            return list(json.loads((self.folder / RUN_INFO_FILE).read_text()).get("restarts", []))
+        except (OSError, ValueError, AttributeError):
+            return []
 
     def restart_progress(self, columns: list[str], from_iteration: int) -> None:
-        """Keep the progress rows before `from_iteration` (a resumed run restarts there), under `columns`."""
-        keep = [r for r in self.progress() if int(r["iteration"]) < from_iteration]
+        """Keep the progress rows before `from_iteration` (a resumed run restarts there), under
+        `columns`; rows dropped (trained after the checkpoint it restarts from) are kept in
+        `progress.csv.<unix time>.dropped`, so that nothing once written is lost."""
+        rows = self.progress()
+        keep = [r for r in rows if int(r["iteration"]) < from_iteration]
+        if len(keep) < len(rows):
+            write_csv(self.folder / f"{PROGRESS_FILE}.{int(time.time())}.dropped", rows[len(keep):])
         write_csv(self.folder / PROGRESS_FILE, keep, columns)
 
     def append_progress(self, columns: list[str], row: dict[str, Any]) -> None:
@@ -251,6 +275,22 @@ class LoadPlan:
 
 def write_trainer_state(checkpoint_dir: Path, state: dict[str, Any]) -> None:
     write_text(Path(checkpoint_dir) / TRAINER_STATE_FILE, json.dumps(state, indent=1))
+
+
+def write_checkpoint_mark(checkpoint_dir: Path, iteration: int, env_steps: int) -> None:
+    """Mark a checkpoint whole: called on the driver once Tune has persisted it (a kill while
+    it is copied leaves a checkpoint without the mark, which resume passes over)."""
+    write_text(Path(checkpoint_dir) / CHECKPOINT_MARK_FILE,
+               json.dumps({"iteration": int(iteration), "env_steps": int(env_steps)}))
+
+
+def read_checkpoint_mark(checkpoint_dir: Path) -> dict[str, Any] | None:
+    """{"iteration", "env_steps"} of a whole checkpoint; None for one never marked whole."""
+    path = Path(checkpoint_dir) / CHECKPOINT_MARK_FILE
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def read_trainer_state(checkpoint_dir: Path) -> dict[str, Any]:

@@ -3,18 +3,14 @@ failure isolation, kill and resume. Ray starts once for the in-process tests."""
 import csv
 import json
 import os
-import signal
-import subprocess
-import sys
 import time
 
-import numpy as np
 import pytest
 import yaml
 
 from corl_inspect import ExperimentError, load_experiment, make_env
 from corl_inspect.cli import main
-from tests.conftest import EXPERIMENTS, ROOT
+from tests.conftest import EXPERIMENTS
 
 SMOKE = EXPERIMENTS / "smoke.yaml"
 
@@ -132,33 +128,6 @@ def test_bad_input_is_refused_before_ray_starts(tmp_path, capsys):
     with pytest.raises(ExperimentError, match="cannot change this parameter"):
         load_experiment(SMOKE, ["training.curricula.delta_v_weight.parameter=rewards.delta_v.source"])
     assert not (tmp_path / "smoke").exists()
-
-
-def test_killed_run_resumes_from_its_checkpoints(tmp_path):
-    command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(tmp_path),
-               "--timesteps", "4800"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    first = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
-    folder = tmp_path / "smoke" / "seed_0"
-    deadline = time.time() + 240
-    while time.time() < deadline:
-        if (folder / "progress.csv").is_file() and len(read_progress(folder)) >= 4:
-            break
-        time.sleep(0.05)  # an iteration takes a fraction of a second: kill it early, mid-run
-    os.killpg(first.pid, signal.SIGKILL)  # as if the machine were lost
-    first.wait()
-    done_before = len(read_progress(folder))
-    assert 4 <= done_before < 20
-    second = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
-    assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
-    progress = read_progress(folder)
-    iterations = [int(r["iteration"]) for r in progress]
-    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
-    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
-    # w falls by 0.002 per iteration (two blocks) to its floor, across the restart too
-    expected = np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001)
-    np.testing.assert_allclose(weights, expected, atol=1e-9)
 
 
 def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):

@@ -9,7 +9,9 @@ iteration samples).
 """
 from __future__ import annotations
 
+import re
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -19,9 +21,12 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import deterministic_policy
 from corl_inspect.rollout import first_episodes
-from corl_inspect.run_folder import read_trainer_state, write_trainer_state
+from corl_inspect.run_folder import checkpoint_index, read_trainer_state, write_trainer_state
 from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum_callback import CurriculumCallback
+
+
+CONTINUE_FROM = "continue_from"  # env_config key: {seed: checkpoint folder} of a resumed sweep
 
 
 class ExperimentPPO(PPO):
@@ -33,6 +38,19 @@ class ExperimentPPO(PPO):
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
         self._steps_before = 0  # env steps sampled before the current iteration
         super().setup(config)
+        start = config.env_config.get(CONTINUE_FROM, {}).get(str(config.seed))
+        if start:  # a resumed sweep: this seed goes on from its newest complete checkpoint on disk
+            self.continue_from(Path(start))
+
+    def continue_from(self, checkpoint: Path) -> None:
+        """Take up the run at `checkpoint` as if it had never stopped: weights, optimiser,
+        curricula, env steps, iteration and wall time, and the checkpoint numbering (the next
+        checkpoint is the one after it, in the same seed folder)."""
+        self.restore(str(checkpoint))  # RLlib's state, then load_checkpoint's trainer state
+        state = read_trainer_state(checkpoint)
+        self._iteration = int(state.get("iteration", 0))
+        self._timesteps_total = self._steps_before
+        self._time_total = float(state.get("time_total_s", 0.0))
 
     @property
     def curriculum(self) -> CurriculumCallback:
@@ -79,10 +97,15 @@ class ExperimentPPO(PPO):
     def save_checkpoint(self, checkpoint_dir: str) -> None:
         super().save_checkpoint(checkpoint_dir)
         write_trainer_state(checkpoint_dir, {**self.curriculum.state(), "steps_before": self._steps_before,
-                                             "iteration": self.iteration})
+                                             "iteration": self.iteration, "time_total_s": self._time_total})
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:
         super().load_checkpoint(checkpoint_dir)
+        # the next checkpoint follows the one loaded, whoever loads it (a resume, or Tune retrying a
+        # trial whose process died), so that no checkpoint folder is written twice
+        if self._storage is not None and re.fullmatch(r"checkpoint_\d+", Path(checkpoint_dir).name):
+            self._storage.current_checkpoint_index = max(self._storage.current_checkpoint_index,
+                                                         checkpoint_index(Path(checkpoint_dir)))
         state = read_trainer_state(checkpoint_dir)
         if state:
             self._steps_before = int(state.get("steps_before", 0))

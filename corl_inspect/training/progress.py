@@ -13,7 +13,8 @@ from typing import Any, Callable
 from ray import tune
 
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_HEAD, SeedFolder, progress_columns
+from corl_inspect.run_folder import (PROGRESS_HEAD, SeedFolder, progress_columns, read_trainer_state,
+                                     write_checkpoint_mark)
 from corl_inspect.run_info import run_info
 
 
@@ -79,6 +80,8 @@ class RunRecorder(tune.Callback):
         return " | ".join(parts)
 
     def on_checkpoint(self, iteration, trials, trial, checkpoint, **info) -> None:
+        state = read_trainer_state(Path(checkpoint.path))  # what the trainer saved in it, exactly
+        write_checkpoint_mark(Path(checkpoint.path), state.get("iteration", 0), state.get("steps_before", 0))
         seed_folder_of(trial).prune_checkpoints(self.keep)
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:

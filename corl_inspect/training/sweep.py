@@ -17,6 +17,7 @@ from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, seed_dir_name
 from corl_inspect.training.progress import RunRecorder, seed_of
+from corl_inspect.training.resume import SeedStart, plan_resume
 
 QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
              "RAY_AIR_NEW_OUTPUT": "0", "RAY_DEDUP_LOGS": "0", "PYTHONWARNINGS": "ignore::DeprecationWarning"}
@@ -65,7 +66,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
           insecure_cluster: bool = False) -> list[SeedResult]:
     from ray import tune
 
-    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.algorithm import CONTINUE_FROM, ExperimentPPO
     from corl_inspect.training.ppo_config import ppo_config
 
     if experiment.training is None or experiment.algorithm is None:
@@ -76,12 +77,19 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
                               allowed="the --output and experiment of an earlier run")
-    if resume and any(folder.glob("seed_*/experiment.yaml")):
-        RunFolder(folder).checked_seeds()  # a run folder, before Tune unpickles its state and checkpoints
     if not resume and folder.exists() and any(folder.iterdir()):
         raise ExperimentError("the run folder exists already (use --resume to continue it, or another --output)",
                               given=str(folder))
+    # resumed: each seed's start, from the checkpoints on disk (the experiment compared first)
+    starts = plan_resume(experiment, folder) if resume else [SeedStart(s, None) for s in training.seeds]
     folder.parent.mkdir(parents=True, exist_ok=True)
+    to_train = [s for s in starts if not s.done]
+    skipped = [_finished_result(folder, s) for s in starts if s.done]
+    if not to_train:  # said without starting Ray
+        for start in starts:
+            printer(f"  {start.line(training.timesteps)}")
+        printer(summary(experiment, skipped, 0.0, folder))
+        return skipped
 
     address = address or os.environ.get("RAY_ADDRESS")
     _init_ray(address, quiet, insecure_cluster, printer)
@@ -96,8 +104,12 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     printer(f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps, "
             f"{need} CPU(s) per seed, {cpus} CPU(s) in Ray ({'cluster ' + address if address else 'embedded'}): "
             f"up to {max(cpus // need, 1)} seed(s) at once; writing {folder}")
+    for start in starts if resume else ():
+        printer(f"  {start.line(training.timesteps)}")
 
-    param_space = config.debugging(seed=tune.grid_search(list(training.seeds)))
+    continue_from = {str(s.seed): str(s.checkpoint) for s in to_train if s.checkpoint is not None}
+    config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
+    param_space = config.debugging(seed=tune.grid_search([s.seed for s in to_train]))
     recorder = RunRecorder(experiment, printer)
     from ray.tune.logger import JsonLoggerCallback, TBXLoggerCallback
 
@@ -113,17 +125,21 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         verbose=0,
     )
     start = time.perf_counter()
-    if resume:
-        tuner = tune.Tuner.restore(str(folder), trainable=ExperimentPPO, param_space=param_space,
-                                   resume_unfinished=True, resume_errored=True)
-    else:
-        tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
-                           tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
-                                                       trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
+    # a resumed sweep is a new Tune experiment in the same folder: its trials start from the
+    # checkpoints chosen above (Tune's own restore would start from its last snapshot instead)
+    tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
+                       tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
+                                                   trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
     grid = tuner.fit()
-    results = [_seed_result(r) for r in grid]
+    results = [_seed_result(r) for r in grid] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
     return results
+
+
+def _finished_result(folder: Path, start: SeedStart) -> SeedResult:
+    """A seed already at its budget, as the summary reports it."""
+    return SeedResult(seed=start.seed, status="TERMINATED", folder=folder / seed_dir_name(start.seed),
+                      iterations=start.iteration, env_steps=start.env_steps, error=None)
 
 
 def _seed_result(result) -> SeedResult:

@@ -1,0 +1,187 @@
+"""`train --resume` means what it says: every seed goes on from its newest complete checkpoint on
+disk, after a kill at any moment; a larger budget continues finished seeds; new seeds join the
+run folder; any other change to the experiment is refused before Ray starts."""
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from corl_inspect import load_experiment
+from corl_inspect.errors import ExperimentError
+from corl_inspect.run_folder import CHECKPOINT_MARK_FILE, RunFolder, checkpoint_index, read_checkpoint_mark, read_csv
+from corl_inspect.training.resume import differing_keys, plan_resume
+from tests.conftest import EXPERIMENTS, ROOT
+
+SMOKE = EXPERIMENTS / "smoke.yaml"
+
+
+def _copy(smoke_run, tmp_path) -> Path:
+    run_dir, _, _ = smoke_run
+    shutil.copytree(run_dir, tmp_path / "smoke")
+    return tmp_path / "smoke"
+
+
+def test_a_changed_experiment_is_refused_with_the_keys_that_differ(smoke_run, tmp_path):
+    folder = _copy(smoke_run, tmp_path)
+    changed = load_experiment(SMOKE, ["training.seeds=[0, 1]", "env.rewards.delta_v.weight=0.02",
+                                      "algorithm.lr=0.001"])
+    with pytest.raises(ExperimentError, match="differs from the one this run folder was trained with") as exc:
+        plan_resume(changed, folder)
+    assert exc.value.key == "algorithm.lr, env.rewards.delta_v.weight"
+    assert "0.01 -> 0.02" in str(exc.value) and "experiment.yaml" in exc.value.file
+    with pytest.raises(ExperimentError, match="cannot shrink the budget"):
+        plan_resume(load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=240"]), folder)
+    not_a_run = tmp_path / "elsewhere"
+    not_a_run.mkdir()
+    (not_a_run / "notes.txt").write_text("mine")
+    with pytest.raises(ExperimentError, match="not a run folder"):
+        plan_resume(load_experiment(SMOKE), not_a_run)
+
+
+def test_differing_keys_sees_added_removed_and_changed_values():
+    old = {"a": {"b": 1, "c": [1, 2]}, "training": {"seeds": [0], "timesteps": 5}}
+    new = {"a": {"b": 1, "c": [1, 3], "d": 0}, "training": {"seeds": [0, 1], "timesteps": 9}}
+    assert differing_keys(old, new) == ["a.c", "a.d"]
+
+
+def test_checkpoints_deleted_start_again_and_say_so(smoke_run, tmp_path):
+    folder = _copy(smoke_run, tmp_path)
+    for checkpoint in (folder / "seed_1").glob("checkpoint_*"):
+        shutil.rmtree(checkpoint)
+    starts = plan_resume(load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=960"]), folder)
+    assert starts[0].checkpoint is not None and starts[0].iteration == 2 and not starts[0].done
+    assert starts[1].checkpoint is None and "starts again at iteration 1" in starts[1].line(960)
+
+
+def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_run, tmp_path):
+    """Two finished seeds at 480 env steps, resumed to 960 with a third seed: seeds 0 and 1 go on
+    from their final checkpoints (iterations 3 and 4 follow 1 and 2, env steps and curriculum
+    without a break), seed 2 trains from the start, and each seed folder records the session."""
+    from corl_inspect.training.sweep import train
+
+    folder = _copy(smoke_run, tmp_path)
+    before = {s: read_csv(folder / f"seed_{s}" / "progress.csv") for s in (0, 1)}
+    lines: list[str] = []
+    results = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2]", "training.timesteps=960"]), tmp_path,
+                    resume=True, printer=lines.append)
+    assert [r.status for r in results] == ["TERMINATED"] * 3
+    said = "\n".join(lines)
+    for s in (0, 1):
+        final = RunFolder(folder).seeds()[s].checkpoints()
+        assert re.search(rf"seed {s}: continues from checkpoint_\d+ \(iteration 2, 4\d\d env steps\) to 960", said)
+        progress = read_csv(folder / f"seed_{s}" / "progress.csv")
+        assert progress[:2] == before[s]  # the first session's rows untouched
+        assert [int(r["iteration"]) for r in progress] == [1, 2, 3, 4]
+        steps = [int(r["env_steps"]) for r in progress]
+        assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))  # one batch per iteration
+        weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
+        np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, 5), 0.001), atol=1e-9)
+        assert all(r["eval/return"] != "" for r in progress)  # evaluated every iteration, before and after
+        assert [checkpoint_index(c) for c in final] == [2, 3]  # numbering goes on; none written twice
+        assert len(RunFolder(folder).seeds()[s].restarts()) == 1
+    assert "seed 2: new in this run folder: starts at iteration 1" in said
+    assert [int(r["iteration"]) for r in read_csv(folder / "seed_2" / "progress.csv")] == [1, 2, 3, 4]
+    # asked again for the same budget: nothing to do, said without starting anything
+    lines.clear()
+    again = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2]", "training.timesteps=960"]), tmp_path,
+                  resume=True, printer=lines.append)
+    assert all("budget of 960 reached: nothing to do" in line for line in lines[:3]) and len(again) == 3
+
+
+# --- kills at several moments, each compared with the checkpoints on disk ---------------------
+
+def _group_alive(pgid: int) -> list[int]:
+    alive = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                alive.append(int(entry.name))
+    return alive
+
+
+def _kill(process: subprocess.Popen) -> None:
+    """kill -9 of the whole process group (the driver, Ray's GCS, raylet and workers), then wait
+    until none of it is left: no orphaned Ray process."""
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.time() + 30
+    while _group_alive(process.pid) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not _group_alive(process.pid), "Ray processes outlived the kill"
+
+
+def _on_disk(seed_dir: Path) -> tuple[str | None, int, int]:
+    """The newest complete checkpoint (name, iteration, env steps), as resume must find it."""
+    marked = [c for c in sorted(seed_dir.glob("checkpoint_*"), key=checkpoint_index) if read_checkpoint_mark(c)]
+    if not marked:
+        return None, 0, 0
+    mark = read_checkpoint_mark(marked[-1])
+    return marked[-1].name, int(mark["iteration"]), int(mark["env_steps"])
+
+
+def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_path):
+    """One run, killed with SIGKILL four times (before its first checkpoint, just after one,
+    between two, late), each time resumed: each resume says where it starts, that is the newest
+    complete checkpoint on disk at the kill, and the finished run has one row per iteration
+    with the curriculum and env steps unbroken."""
+    out = tmp_path / "runs"
+    command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
+               "--timesteps", "4800", "--set", "training.checkpoint_every=3"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    seed_dir = out / "smoke" / "seed_0"
+
+    def rows() -> int:
+        return len(read_csv(seed_dir / "progress.csv"))
+
+    def newest() -> int:
+        found = [checkpoint_index(c) for c in seed_dir.glob("checkpoint_*") if (c / CHECKPOINT_MARK_FILE).is_file()]
+        return max(found, default=-1)
+
+    moments = [  # (what, when to kill)
+        ("before the first checkpoint", lambda: rows() >= 1 and newest() < 0),
+        ("just after a checkpoint", lambda: newest() >= 1 and rows() == 3 * (newest() + 1)),
+        ("between two checkpoints", lambda: rows() % 3 == 1 and rows() >= 10),
+        ("late in the run", lambda: rows() >= 17),
+    ]
+    expected = None
+    for k, (what, moment) in enumerate(moments):
+        log = (tmp_path / f"session_{k}.log").open("w")
+        process = subprocess.Popen([*command, *(["--resume"] if k else [])], cwd=ROOT, env=env, stdout=log,
+                                   stderr=subprocess.STDOUT, start_new_session=True)
+        deadline = time.time() + 240
+        while time.time() < deadline and process.poll() is None:
+            if seed_dir.is_dir() and moment():
+                break
+            time.sleep(0.02)
+        assert process.poll() is None, f"the run ended before the kill {what}"
+        _kill(process)
+        log.close()
+        said = (tmp_path / f"session_{k}.log").read_text()
+        if expected is not None:
+            assert expected in said, f"resume after the kill before: {said[-1500:]}"
+        name, iteration, steps = _on_disk(seed_dir)
+        expected = ("seed 0: no complete checkpoint on disk: starts again at iteration 1" if name is None else
+                    f"seed 0: continues from {name} (iteration {iteration}, {steps:,} env steps)")
+    final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
+    assert expected in final.stdout
+    progress = read_csv(seed_dir / "progress.csv")
+    iterations = [int(r["iteration"]) for r in progress]
+    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
+    steps = [int(r["env_steps"]) for r in progress]
+    assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
+    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
+    np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
+    names = [c.name for c in seed_dir.glob("checkpoint_*")]
+    assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
