@@ -51,7 +51,7 @@ ACTOR_FILES = {"torchscript": "actor.pt", "onnx": "actor.onnx", "record": "actor
 
 # progress.csv's curve columns are `<source>/<episode column>`: the sources and their titles
 PROGRESS_SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
-PROGRESS_HEAD = ["iteration", "env_steps", "wall_s", "env_steps_per_s"]
+PROGRESS_HEAD = ["iteration", "env_steps", "wall_s", "env_steps_per_s", "node"]  # node: its IP, where it ran
 SAFE_AGE_S = 120.0  # far longer than Tune's experiment snapshots can lag behind the checkpoints
 
 
@@ -156,6 +156,13 @@ class SeedFolder:
             first.setdefault("restarts", []).append(run_info)
             run_info = first
         write_text(info_file, json.dumps(run_info, indent=1))
+
+    def record_restart(self, entry: dict[str, Any]) -> None:
+        """Add a restart (e.g. a retry after the trial's process died) to run_info's `restarts`."""
+        info_file = self.folder / RUN_INFO_FILE
+        info = json.loads(info_file.read_text()) if info_file.is_file() else {"seed": self.seed}
+        info.setdefault("restarts", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **entry})
+        write_text(info_file, json.dumps(info, indent=1))
 
     def restarts(self) -> list[dict[str, Any]]:
         """The sessions after the first that trained this seed (resumes and retries)."""

@@ -104,5 +104,7 @@ class TrainingSpec(Strict):
     seeds: list[int] = Field(min_length=1)
     checkpoint_every: int = Field(gt=0, description="iterations between checkpoints (a final one is always kept)")
     keep_checkpoints: int = Field(gt=0, description="periodic checkpoints kept per seed")
+    max_failures: int = Field(default=2, ge=0, description="times a seed whose process dies is restarted from its "
+                              "last checkpoint before it is reported failed")
     evaluation: EvaluationSpec
     curricula: dict[str, CurriculumSpec] = Field(default_factory=dict, description="name -> curriculum")

@@ -185,3 +185,61 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
     names = [c.name for c in seed_dir.glob("checkpoint_*")]
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
+
+
+# --- automatic retry ---------------------------------------------------------------------------
+
+def _trial_pid(seed_dir: Path) -> int | None:
+    """The PID of the process training the seed, as Tune records it in every result."""
+    import json
+
+    try:
+        lines = (seed_dir / "result.json").read_text().strip().splitlines()
+        return int(json.loads(lines[-1])["pid"]) if lines else None
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path):
+    """kill -9 of the trial's own process (its PID from result.json), mid-run: Tune restarts it
+    from its last checkpoint without anyone typing anything; the seed finishes with one row per
+    iteration, env steps and curriculum unbroken, and the summary and run_info say it was retried."""
+    out = tmp_path / "runs"
+    command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
+               "--timesteps", "4800", "--set", "training.checkpoint_every=3"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    seed_dir = out / "smoke" / "seed_0"
+    log = (tmp_path / "train.log").open("w")
+    process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                               start_new_session=True)
+    try:
+        deadline, killed = time.time() + 240, None
+        while time.time() < deadline and process.poll() is None:
+            rows = len(read_csv(seed_dir / "progress.csv")) if seed_dir.is_dir() else 0
+            if rows >= 8 and rows % 3 == 2:  # between two checkpoints: work to redo
+                killed = _trial_pid(seed_dir)
+                if killed is not None and killed != process.pid:
+                    os.kill(killed, signal.SIGKILL)
+                    break
+            time.sleep(0.02)
+        assert killed, "the trial's process was not found"
+        process.wait(timeout=300)
+    finally:
+        if process.poll() is None:
+            _kill(process)
+        log.close()
+    said = (tmp_path / "train.log").read_text()
+    assert process.returncode == 0, said[-3000:]
+    assert re.search(r"smoke seed 0: its process died \(.*\); retry 1 of 2, from checkpoint_\d+", said), said[-3000:]
+    assert "retried 1 time after its process died" in said
+    progress = read_csv(seed_dir / "progress.csv")
+    iterations = [int(r["iteration"]) for r in progress]
+    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
+    steps = [int(r["env_steps"]) for r in progress]
+    assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
+    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
+    np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
+    restarts = RunFolder(out / "smoke").seeds()[0].restarts()
+    assert len(restarts) == 1 and restarts[0]["retry"] == 1 and restarts[0]["from_checkpoint"]
+    assert _trial_pid(seed_dir) != killed  # the rest ran in a new process
+    assert {r["node"] for r in progress} == {"127.0.0.1"}  # where each iteration ran

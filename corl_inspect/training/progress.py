@@ -30,12 +30,22 @@ def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
     }
     out: dict[str, Any] = {"iteration": result["training_iteration"], "env_steps": result.get("env_steps_total"),
                            "wall_s": round(result.get("time_total_s", float("nan")), 3),
-                           "env_steps_per_s": round(result.get("env_steps_per_s", float("nan")), 1)}
+                           "env_steps_per_s": round(result.get("env_steps_per_s", float("nan")), 1),
+                           "node": result.get("node_ip", "")}
     for name in names[len(PROGRESS_HEAD):]:
         prefix = next(p for p in sources if name.startswith(p))
         value = sources[prefix].get(name[len(prefix):])
         out[name] = "" if value is None or (isinstance(value, float) and math.isnan(value)) else float(value)
     return out
+
+
+def _last_line(path) -> str:
+    """The last non-empty line of a trial's error file: the exception."""
+    try:
+        lines = [line.strip() for line in Path(path).read_text().splitlines() if line.strip()]
+    except (OSError, TypeError):
+        return "no error file"
+    return lines[-1][:300] if lines else "no message"
 
 
 def seed_of(trial) -> int:
@@ -54,8 +64,13 @@ class RunRecorder(tune.Callback):
         self.names = progress_columns(experiment)
         self.print = printer
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
+        self._started: set[str] = set()  # trials whose start was recorded this session
+        self.retries: dict[int, int] = {}  # seed -> restarts after its process died, this session
 
     def on_trial_start(self, iteration, trials, trial, **info) -> None:
+        if trial.trial_id in self._started:  # a retry: on_trial_recover recorded it
+            return
+        self._started.add(trial.trial_id)
         seed_folder_of(trial).write_start(self.experiment, run_info({"experiment": self.experiment.name,
                                                                       "seed": seed_of(trial)}))
 
@@ -87,6 +102,19 @@ class RunRecorder(tune.Callback):
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
         seed_folder_of(trial).prune_checkpoints(self.keep, safe_age_s=0.0)
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial.path}")
+
+    def on_trial_recover(self, iteration, trials, trial, **info) -> None:
+        """The trial's process died and Tune restarts it from its last checkpoint: its progress
+        rows after that checkpoint are retrained, so the next result trims them again."""
+        seed = seed_of(trial)
+        self.retries[seed] = self.retries.get(seed, 0) + 1
+        self._fresh.discard(trial.trial_id)
+        cause = _last_line(trial.error_file)
+        seed_folder_of(trial).record_restart({"retry": self.retries[seed], "cause": cause,
+                                              "from_checkpoint": trial.checkpoint.path if trial.checkpoint else None})
+        self.print(f"{self.experiment.name} seed {seed}: its process died ({cause}); retry "
+                   f"{self.retries[seed]} of {self.experiment.training.max_failures}, from "
+                   f"{Path(trial.checkpoint.path).name if trial.checkpoint else 'the start'}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: FAILED, see {trial.path}")

@@ -21,7 +21,7 @@ from corl_inspect.run_folder import (RunFolder, SeedFolder, check_checkpoint, re
 from corl_inspect.yaml_loader import leaf_paths
 
 # what may change between the run folder's experiment and the resumed one
-RESUMABLE_KEYS = ("training.seeds", "training.timesteps")
+RESUMABLE_KEYS = ("training.seeds", "training.timesteps", "training.max_failures")
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,8 @@ def plan_resume(experiment: Experiment, folder: Path) -> list[SeedStart]:
             raise ExperimentError(
                 f"the experiment differs from the one this run folder was trained with, in {len(changed)} key(s): "
                 f"{shown}", file=str(folder_of_seed.experiment_file), key=", ".join(changed[:12]),
-                allowed=f"the same experiment; only {' and '.join(RESUMABLE_KEYS)} (--seeds, --timesteps) may change "
-                        "on --resume (another --output for a new run)")
+                allowed=f"the same experiment; only {', '.join(RESUMABLE_KEYS)} (--seeds, --timesteps) may "
+                        "change on --resume (another --output for a new run)")
         trained_for = int(old["training"]["timesteps"])
         if budget < trained_for:
             raise ExperimentError(f"{seed_dir_name(seed)} was trained for {trained_for:,} env steps; a resume cannot "

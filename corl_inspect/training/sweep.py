@@ -31,6 +31,7 @@ class SeedResult:
     iterations: int
     env_steps: int
     error: str | None
+    retries: int = 0  # restarts after the trial's process died
 
 
 def trial_cpus(experiment: Experiment) -> int:
@@ -120,7 +121,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         # no num_to_keep: Tune's pruning races its own snapshots (see SeedFolder.prune_checkpoints)
         checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
-        failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+        # a seed whose process dies restarts from its last checkpoint, up to max_failures times
+        failure_config=tune.FailureConfig(max_failures=training.max_failures, fail_fast=False),
         callbacks=[recorder, JsonLoggerCallback(), TBXLoggerCallback()],
         verbose=0,
     )
@@ -131,7 +133,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                        tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
                                                    trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
     grid = tuner.fit()
-    results = [_seed_result(r) for r in grid] + skipped
+    results = [_seed_result(r, recorder.retries) for r in grid] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
     return results
 
@@ -142,16 +144,17 @@ def _finished_result(folder: Path, start: SeedStart) -> SeedResult:
                       iterations=start.iteration, env_steps=start.env_steps, error=None)
 
 
-def _seed_result(result) -> SeedResult:
+def _seed_result(result, retries: dict[int, int]) -> SeedResult:
     metrics = result.metrics or {}
     folder = Path(result.path)
     error = None
     if result.error is not None:
         text = str(result.error).strip().splitlines()
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
-    return SeedResult(seed=int(result.config["seed"]), status="ERROR" if result.error else "TERMINATED",
+    seed = int(result.config["seed"])
+    return SeedResult(seed=seed, status="ERROR" if result.error else "TERMINATED",
                       folder=folder, iterations=int(metrics.get("training_iteration", 0)),
-                      env_steps=int(metrics.get("env_steps_total", 0)), error=error)
+                      env_steps=int(metrics.get("env_steps_total", 0)), error=error, retries=retries.get(seed, 0))
 
 
 def summary(experiment: Experiment, results: list[SeedResult], seconds: float, folder: Path) -> str:
@@ -159,6 +162,8 @@ def summary(experiment: Experiment, results: list[SeedResult], seconds: float, f
              f"in {seconds:,.0f} s; run folder {folder}"]
     for r in sorted(results, key=lambda r: r.seed):
         state = "ok" if r.status != "ERROR" else f"FAILED: {r.error}"
+        if r.retries:
+            state += f" (retried {r.retries} time{'s' if r.retries > 1 else ''} after its process died)"
         lines.append(f"  seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
                      f"{r.folder / PROGRESS_FILE}")
     return "\n".join(lines)
