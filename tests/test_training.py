@@ -111,6 +111,7 @@ def test_a_failing_seed_is_reported_and_the_other_finishes(ray_session, tmp_path
     lines = []
     results = {r.seed: r for r in train(experiment, tmp_path, printer=lines.append)}
     assert results[bad].status == "ERROR" and "injected fault" in results[bad].error
+    assert results[bad].retries == 2  # training.max_failures: retried twice, failed three times, then reported
     assert results[good].status == "TERMINATED" and results[good].iterations == 2, results[good].error
     assert "1 of 2 seed(s) finished" in lines[-1] and "injected fault" in lines[-1]
 
