@@ -51,7 +51,7 @@ ACTOR_FILES = {"torchscript": "actor.pt", "onnx": "actor.onnx", "record": "actor
 
 # progress.csv's curve columns are `<source>/<episode column>`: the sources and their titles
 PROGRESS_SOURCES = {"eval": "In-training evaluation (deterministic policy, fixed starts)", "train": "Training episodes"}
-PROGRESS_HEAD = ["iteration", "env_steps", "wall_s", "env_steps_per_s", "node"]  # node: its IP, where it ran
+PROGRESS_HEAD = ["iteration", "env_steps", "wall_s", "env_steps_per_s", "node"]  # node: IP/node ID where it ran
 SAFE_AGE_S = 120.0  # far longer than Tune's experiment snapshots can lag behind the checkpoints
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from corl_inspect.run_folder import read_csv
 from tests.conftest import EXPERIMENTS, ROOT
 
 RAY = Path(sys.executable).with_name("ray")
@@ -126,3 +127,86 @@ def test_an_address_where_nothing_answers_is_a_clear_error(tmp_path):
     with pytest.raises(ExperimentError, match="no Ray cluster answered") as exc:
         check_cluster(f"127.0.0.1:{free_port()}")
     assert exc.value.key == "--address"
+
+
+def read_progress(seed_dir: Path) -> list[dict[str, str]]:
+    return read_csv(seed_dir / "progress.csv")
+
+
+@contextmanager
+def two_nodes(tmp_path: Path):
+    """`tests/two_node_cluster.py` in its own process group with a private HOME (its token):
+    yields (address, env for a driver with that token, the lost node's name in progress.csv,
+    a function that loses the second node)."""
+    home = tmp_path / "home"
+    home.mkdir(mode=0o700)
+    env = {**os.environ, "HOME": str(home), "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",  # a driver on loopback too
+           "PYTHONPATH": str(ROOT)}
+    helper = subprocess.Popen([sys.executable, "-m", "tests.two_node_cluster"], cwd=ROOT, env=env,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                              start_new_session=True)
+    try:
+        said = {}
+        while len(said) < 2:
+            line = helper.stdout.readline()
+            assert line, "the two-node cluster did not come up"
+            key, _, value = line.strip().partition(" ")
+            if key in ("ADDRESS", "WORKER"):
+                said[key] = value
+
+        def lose() -> None:
+            helper.stdin.write("lose\n")
+            helper.stdin.flush()
+            assert helper.stdout.readline().strip() == "LOST"
+
+        yield said["ADDRESS"], env, f"127.0.0.1/{said['WORKER'][:8]}", lose
+    finally:
+        try:
+            helper.stdin.write("stop\n")
+            helper.stdin.flush()
+            helper.wait(timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
+        try:
+            os.killpg(helper.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        _wait_group_gone(helper.pid)
+
+
+@pytest.mark.skipif(shutil.which(str(RAY)) is None, reason="ray command not installed")
+def test_a_node_lost_mid_sweep_loses_no_seed(tmp_path):
+    """A 4-seed sweep over a head and a second node (2 CPUs each, loopback, token); the second node
+    is killed while seeds train on it. Those seeds restart on the head from their last checkpoints
+    (training.max_failures), every seed finishes with one row per iteration, each row says on which
+    node it ran, and the rows trained on the lost node up to its last checkpoint are kept."""
+    out = tmp_path / "runs"
+    with two_nodes(tmp_path) as (address, env, lost_node, lose):
+        log = (tmp_path / "train.log").open("w")
+        sweep = subprocess.Popen([sys.executable, "-m", "corl_inspect.cli", "train", str(EXPERIMENTS / "smoke.yaml"),
+                                  "--address", address, "--output", str(out), "--seeds", "0", "1", "2", "3",
+                                  "--timesteps", "4800", "--set", "training.checkpoint_every=2"],
+                                 cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        on_lost: set[int] = set()
+        deadline = time.time() + 300
+        while time.time() < deadline and sweep.poll() is None:
+            rows = {s: read_progress(out / "smoke" / f"seed_{s}") for s in range(4)}
+            on_lost = {s for s, rs in rows.items() if rs and rs[-1]["node"] == lost_node}
+            if on_lost and all(len(rs) >= 4 for rs in rows.values()):
+                break  # every seed has trained a while, some of them on the second node
+            time.sleep(0.1)
+        assert on_lost, "no seed trained on the second node"
+        lose()
+        sweep.wait(timeout=600)
+        log.close()
+    said = (tmp_path / "train.log").read_text()
+    assert sweep.returncode == 0, said[-3000:]
+    assert "4 of 4 seed(s) finished" in said
+    for s in range(4):
+        progress = read_progress(out / "smoke" / f"seed_{s}")
+        iterations = [int(r["iteration"]) for r in progress]
+        assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
+        if s in on_lost:
+            assert f"seed {s}: its process died" in said
+            assert lost_node in {r["node"] for r in progress}  # rows up to its last checkpoint kept
+            assert progress[-1]["node"] != lost_node  # finished elsewhere

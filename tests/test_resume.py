@@ -242,4 +242,4 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     restarts = RunFolder(out / "smoke").seeds()[0].restarts()
     assert len(restarts) == 1 and restarts[0]["retry"] == 1 and restarts[0]["from_checkpoint"]
     assert _trial_pid(seed_dir) != killed  # the rest ran in a new process
-    assert {r["node"] for r in progress} == {"127.0.0.1"}  # where each iteration ran
+    assert all(re.fullmatch(r"127\.0\.0\.1/[0-9a-f]{8}", r["node"]) for r in progress)  # where each ran

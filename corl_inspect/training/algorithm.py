@@ -53,6 +53,14 @@ class ExperimentPPO(PPO):
         self._time_total = float(state.get("time_total_s", 0.0))
 
     @property
+    def node(self) -> str:
+        """This process's node: IP and the start of Ray's node ID (two nodes may share an IP)."""
+        import ray
+
+        context = ray.get_runtime_context()
+        return f"{ray.util.get_node_ip_address()}/{context.get_node_id()[:8]}"
+
+    @property
     def curriculum(self) -> CurriculumCallback:
         return next(c for c in self.callbacks if isinstance(c, CurriculumCallback))
 
@@ -66,6 +74,7 @@ class ExperimentPPO(PPO):
         self._steps_before = result["env_steps_total"] = total
         if cap is not None:
             result["log_std_cap"] = cap
+        result["node"] = self.node  # where this iteration ran
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()

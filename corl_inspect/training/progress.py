@@ -31,7 +31,7 @@ def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = {"iteration": result["training_iteration"], "env_steps": result.get("env_steps_total"),
                            "wall_s": round(result.get("time_total_s", float("nan")), 3),
                            "env_steps_per_s": round(result.get("env_steps_per_s", float("nan")), 1),
-                           "node": result.get("node_ip", "")}
+                           "node": result.get("node", result.get("node_ip", ""))}
     for name in names[len(PROGRESS_HEAD):]:
         prefix = next(p for p in sources if name.startswith(p))
         value = sources[prefix].get(name[len(prefix):])
