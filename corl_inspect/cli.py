@@ -3,6 +3,7 @@
     corl-inspect check EXPERIMENT [--set KEY=VALUE ...] [--list-modules]   validate, print the resolved file
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
+    corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
     corl-inspect compare RUN_DIR [RUN_DIR ...] --output DIR [--reference FILE]
@@ -72,6 +73,16 @@ def _train(args) -> int:
     return 0 if all(r.status != "ERROR" for r in results) else 1
 
 
+def _status(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.training.status import render, status_columns, status_from_folder
+
+    experiment, rows = status_from_folder(Path(args.run_dir))
+    print("\n".join(render(rows, experiment, status_columns(experiment))))
+    return 0
+
+
 def _evaluate(args) -> int:
     from pathlib import Path
 
@@ -136,6 +147,10 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
     tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
     tr.set_defaults(run=_train)
+    st = sub.add_parser("status", help="the sweep's table from its run folder: while it runs (from another shell) "
+                                       "or after")
+    st.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
+    st.set_defaults(run=_status)
     ev = sub.add_parser("evaluate", help="evaluate every seed's frozen policy; IQM and 95 %% CIs over seeds")
     ev.add_argument("run_dir", help="a run folder, RUNS/<experiment>")
     ev.add_argument("--episodes", type=int, default=100, help="episodes per seed (default 100)")

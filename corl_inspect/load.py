@@ -47,6 +47,10 @@ def _check_training(experiment: Experiment, pipeline: Pipeline) -> None:
 
 def _check_report(experiment: Experiment, pipeline: Pipeline) -> None:
     """The episode figure draws info keys the env reports and signals it has."""
+    for name in experiment.report.status:
+        if name not in experiment.episode_columns:
+            raise experiment.error(["report", "status"], "the status table shows an episode column the experiment "
+                                   "does not have", given=name, allowed=", ".join(experiment.episode_columns))
     figure = experiment.report.episode
     if figure is None:
         return

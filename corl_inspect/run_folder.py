@@ -8,6 +8,7 @@
             checkpoint_<i>/                RLlib's checkpoint, plus
                 curricula.json             the trainer's own state: curricula, env steps, iteration
                 complete.json              written once the checkpoint is whole on disk (resume starts there)
+        train.log                          every iteration's full line and the sweep's events
         eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`, atomically)
         report/  report.md and figures                     (`corl-inspect report`)
         export/seed_<s>/  actor.pt, actor.onnx, actor.json (`corl-inspect export`)
@@ -39,6 +40,7 @@ from corl_inspect.yaml_loader import apply_override
 EXPERIMENT_FILE = "experiment.yaml"
 RUN_INFO_FILE = "run_info.json"
 PROGRESS_FILE = "progress.csv"
+TRAIN_LOG = "train.log"  # in the run folder: every iteration's line and the events, all sessions
 TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
 CHECKPOINT_MARK_FILE = "complete.json"  # inside each checkpoint, once it is whole on disk: iteration, env steps
 MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint

@@ -82,6 +82,9 @@ class EpisodeFigureSpec(Strict):
 
 class ReportSpec(Strict):
     episode: EpisodeFigureSpec | None = None
+    status: list[str] = Field(default_factory=list, description="episode columns (metrics, return, length) of the "
+                              "last in-training evaluation that the sweep's status table shows (default: the "
+                              "curricula's metrics and the return)")
 
 
 class ExperimentSpec(Strict):

@@ -64,8 +64,9 @@ metrics:   # per-episode metrics, logged by name in rollouts, training and evalu
   delta_v: {info: delta_v, reduce: sum, label: "delta-V [m/s]"}          # total of the episode
   duration: {info: time, reduce: last, label: "episode length [s]"}
 
-report:   # what the episode figure and animation draw (info keys and signals)
-  episode:
+report:
+  status: [inspected_fraction, delta_v]   # the last in-training evaluation, in the sweep's status table
+  episode:   # what the episode figure and animation draw (info keys and signals)
     position: position                 # info key, m
     velocity: velocity                 # info key, m/s
     progress: inspected_fraction       # info key, shown in %

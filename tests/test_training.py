@@ -40,7 +40,11 @@ def test_sweep_of_two_seeds_writes_everything(smoke_run):
     assert rows[0]["train/return"] != rows[1]["train/return"]  # different seeds, different runs
     # the curriculum moved w down from 0.01 (inspected fraction below 0.8), 0.001 per 120-step block
     assert float(rows[0]["curriculum/delta_v_weight"]) == pytest.approx(0.01 - 0.001 * 4, abs=1e-9)
-    assert any("seed 1 | it    2" in line for line in lines) and "2 of 2 seed(s) finished" in lines[-1]
+    assert "2 of 2 seed(s) finished" in lines[-1]
+    log = (run / "train.log").read_text()  # every iteration's full line, in the run folder
+    assert "smoke seed 1 | it    2" in log and "smoke seed 0: finished" in log
+    table = [line for line in lines if line.lstrip().startswith("seed ") and "of budget" in line]
+    assert table, "no status table printed"  # not a terminal: plain tables, the last at the end
 
 
 def test_curriculum_value_reaches_the_envs_of_every_runner(ray_session):

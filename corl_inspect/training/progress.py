@@ -1,14 +1,15 @@
 """What a training run writes and prints as it goes: a Tune callback on the driver.
 
 Per seed folder (`run_folder.SeedFolder`): the resolved experiment and `run_info.json` when the
-trial starts, a `progress.csv` row per iteration, old checkpoints pruned. On the console: one
-line per iteration and seed.
+trial starts, a `progress.csv` row per iteration, old checkpoints pruned. In the run folder:
+`train.log`, one full line per iteration and seed, and the events. On the console: the events
+(retries, finishes, failures) and one status table of all seeds (`status.LiveView`).
 """
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ray import tune
 
@@ -16,6 +17,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import (PROGRESS_HEAD, SeedFolder, progress_columns, read_trainer_state,
                                      write_checkpoint_mark)
 from corl_inspect.run_info import run_info
+from corl_inspect.training.status import LiveView
 
 
 def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
@@ -58,11 +60,12 @@ def seed_folder_of(trial) -> SeedFolder:
 
 
 class RunRecorder(tune.Callback):
-    def __init__(self, experiment: Experiment, printer: Callable[[str], None] = print) -> None:
+    def __init__(self, experiment: Experiment, view: LiveView, log_file: Path) -> None:
         self.experiment = experiment
         self.keep = experiment.training.keep_checkpoints
         self.names = progress_columns(experiment)
-        self.print = printer
+        self.view = view
+        self.log_file = log_file
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
         self._started: set[str] = set()  # trials whose start was recorded this session
         self.retries: dict[int, int] = {}  # seed -> restarts after its process died, this session
@@ -81,7 +84,17 @@ class RunRecorder(tune.Callback):
             self._fresh.add(trial.trial_id)
             folder.restart_progress(self.names, from_iteration=line["iteration"])
         folder.append_progress(self.names, line)
-        self.print(self._line(trial, line))
+        self._log(self._line(trial, line))
+        self.view.result(seed_of(trial), line)
+
+    def _log(self, text: str) -> None:
+        with self.log_file.open("a") as f:
+            f.write(text + "\n")
+
+    def print(self, text: str) -> None:
+        """An event: into train.log and onto the console, above the table."""
+        self._log(text)
+        self.view.event(text)
 
     def _line(self, trial, line: dict[str, Any]) -> str:
         parts = [f"{self.experiment.name} seed {seed_of(trial)}", f"it {line['iteration']:4d}",
@@ -101,6 +114,7 @@ class RunRecorder(tune.Callback):
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
         seed_folder_of(trial).prune_checkpoints(self.keep, safe_age_s=0.0)
+        self.view.set(seed_of(trial), "finished")
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial.path}")
 
     def on_trial_recover(self, iteration, trials, trial, **info) -> None:
@@ -108,6 +122,7 @@ class RunRecorder(tune.Callback):
         rows after that checkpoint are retrained, so the next result trims them again."""
         seed = seed_of(trial)
         self.retries[seed] = self.retries.get(seed, 0) + 1
+        self.view.set(seed, "retrying", self.retries[seed])
         self._fresh.discard(trial.trial_id)
         cause = _last_line(trial.error_file)
         seed_folder_of(trial).record_restart({"retry": self.retries[seed], "cause": cause,
@@ -117,4 +132,5 @@ class RunRecorder(tune.Callback):
                    f"{Path(trial.checkpoint.path).name if trial.checkpoint else 'the start'}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
+        self.view.set(seed_of(trial), "FAILED")
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: FAILED, see {trial.path}")

@@ -15,9 +15,10 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, seed_dir_name
+from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, RunFolder, seed_dir_name
 from corl_inspect.training.progress import RunRecorder, seed_of
 from corl_inspect.training.resume import SeedStart, plan_resume
+from corl_inspect.training.status import LiveView
 
 QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGERS": "1",
              "RAY_AIR_NEW_OUTPUT": "0", "RAY_DEDUP_LOGS": "0", "PYTHONWARNINGS": "ignore::DeprecationWarning"}
@@ -111,7 +112,11 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     continue_from = {str(s.seed): str(s.checkpoint) for s in to_train if s.checkpoint is not None}
     config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
     param_space = config.debugging(seed=tune.grid_search([s.seed for s in to_train]))
-    recorder = RunRecorder(experiment, printer)
+    folder.mkdir(parents=True, exist_ok=True)
+    view = LiveView(experiment, [s.seed for s in to_train], printer)
+    for start in skipped:
+        view.set(start.seed, "finished")
+    recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
     from ray.tune.logger import JsonLoggerCallback, TBXLoggerCallback
 
     run_config = tune.RunConfig(
@@ -133,6 +138,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                        tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
                                                    trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
     grid = tuner.fit()
+    view.close()
     results = [_seed_result(r, recorder.retries) for r in grid] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
     return results

@@ -1,0 +1,181 @@
+"""One table of a sweep's seeds: env steps, % of budget, speed, ETA, curricula, the last
+in-training evaluation, status and retries. Built live by the driver (`LiveView`) or from a run
+folder on disk (`status_from_folder`, for `corl-inspect status RUN_DIR`), drawn by `render`.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, TextIO
+
+import yaml
+
+from corl_inspect.experiment import Experiment
+from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, SeedFolder
+
+STALE_S = 300.0  # a seed whose progress.csv has not changed for this long is no longer running
+
+
+@dataclass
+class SeedStatus:
+    seed: int
+    budget: int
+    env_steps: int = 0
+    steps_per_s: float = 0.0
+    curricula: dict[str, float] = field(default_factory=dict)
+    evaluation: dict[str, float] = field(default_factory=dict)  # column -> value, scaled for display
+    status: str = "pending"  # pending, running, finished, FAILED, stopped, retrying
+    retries: int = 0
+
+    @property
+    def eta_s(self) -> float | None:
+        if self.status not in ("running", "retrying") or self.steps_per_s <= 0:
+            return None
+        return max(self.budget - self.env_steps, 0) / self.steps_per_s
+
+
+def status_columns(experiment: Experiment) -> list[str]:
+    """The evaluation columns the table shows: `report.status`, else the curricula's metrics and
+    the return."""
+    chosen = list(experiment.report.status) or [c.metric for c in experiment.curricula.values()] + ["return"]
+    return list(dict.fromkeys(chosen))
+
+
+def from_row(status: SeedStatus, row: dict[str, str], experiment: Experiment, columns: list[str]) -> None:
+    """Update `status` from one progress.csv row (values as strings; an empty cell: not measured)."""
+    status.env_steps = int(float(row.get("env_steps") or 0))
+    status.steps_per_s = float(row.get("env_steps_per_s") or 0.0)
+    for name in experiment.curricula:
+        if row.get(f"curriculum/{name}", "") != "":
+            status.curricula[name] = float(row[f"curriculum/{name}"])
+    if all(row.get(f"eval/{c}", "") != "" for c in columns):
+        status.evaluation = {c: float(row[f"eval/{c}"]) * experiment.measure(c).scale for c in columns}
+
+
+def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str]) -> list[str]:
+    """The table as aligned text lines (header first)."""
+    head = ["seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
+            *(f"eval {experiment.measure(c).label}" for c in columns), "status", "retries"]
+    body = []
+    for r in sorted(rows, key=lambda r: r.seed):
+        eta = r.eta_s
+        body.append([str(r.seed), f"{r.env_steps:,}", f"{100.0 * r.env_steps / r.budget:.0f} %",
+                     f"{r.steps_per_s:,.0f}", "" if eta is None else _duration(eta),
+                     *(f"{r.curricula[c]:.4g}" if c in r.curricula else "" for c in experiment.curricula),
+                     *(f"{r.evaluation[c]:.4g}" if c in r.evaluation else "" for c in columns),
+                     r.status, str(r.retries)])
+    widths = [max(len(line[i]) for line in [head, *body]) for i in range(len(head))]
+    return ["  ".join(cell.rjust(w) for cell, w in zip(line, widths)) for line in [head, *body]]
+
+
+def _duration(seconds: float) -> str:
+    minutes, s = divmod(int(seconds), 60)
+    hours, m = divmod(minutes, 60)
+    return f"{hours}:{m:02d}:{s:02d}" if hours else f"{m}:{s:02d}"
+
+
+def status_from_folder(run_dir: Path, now: float | None = None) -> tuple[Experiment, list[SeedStatus]]:
+    """The table's rows from the files of a run folder, while its sweep runs or after."""
+    run = RunFolder(Path(run_dir))
+    seeds = run.checked_seeds()
+    experiment = seeds[0].experiment()
+    columns = status_columns(experiment)
+    now = time.time() if now is None else now
+    rows = []
+    for s in seeds:
+        budget = int(yaml.safe_load(s.experiment_file.read_text())["training"]["timesteps"])
+        row = SeedStatus(s.seed, budget, retries=sum("retry" in r for r in s.restarts()))
+        progress = s.progress()
+        if progress:
+            from_row(row, progress[-1], experiment, columns)
+            evaluated = [line for line in progress if line.get(f"eval/{columns[0]}", "") != ""]
+            if evaluated:  # the last evaluation, which may be some rows back
+                row.evaluation = _evaluation(evaluated[-1], experiment, columns)
+        row.status = _disk_status(s, row, now)
+        rows.append(row)
+    return experiment, rows
+
+
+def _evaluation(line: dict[str, str], experiment: Experiment, columns: list[str]) -> dict[str, float]:
+    return {c: float(line[f"eval/{c}"]) * experiment.measure(c).scale for c in columns if line.get(f"eval/{c}", "")}
+
+
+def _disk_status(seed: SeedFolder, row: SeedStatus, now: float) -> str:
+    if row.env_steps >= row.budget:
+        return "finished"
+    progress = seed.folder / PROGRESS_FILE
+    changed = progress.stat().st_mtime if progress.is_file() else seed.experiment_file.stat().st_mtime
+    error = seed.folder / "error.txt"
+    if error.is_file() and error.stat().st_mtime >= changed:
+        return "FAILED"
+    return "running" if now - changed < STALE_S else "stopped"
+
+
+class LiveView:
+    """The driver's table. On a terminal it is redrawn in place (at most every `redraw_s`); the
+    event lines (retries, finishes) print above it. Elsewhere (CI, nohup, a printer given) the
+    table is printed as plain lines every `every_s` seconds and at the end."""
+
+    def __init__(self, experiment: Experiment, seeds: list[int], printer: Callable[[str], None] = print,
+                 stream: TextIO | None = None, every_s: float = 60.0, redraw_s: float = 0.5) -> None:
+        self.experiment, self.columns = experiment, status_columns(experiment)
+        budget = experiment.training.timesteps
+        self.rows = {s: SeedStatus(s, budget) for s in seeds}
+        self.print = printer
+        self.stream = stream if stream is not None else sys.stdout
+        self.tty = printer is print and self.stream.isatty()
+        self.every_s, self.redraw_s = (redraw_s, redraw_s) if self.tty else (every_s, every_s)
+        self._drawn = 0  # lines of the table now on the terminal
+        self._last = 0.0
+
+    def __getstate__(self) -> dict:  # Tune pickles its callbacks with the run: not the console
+        return {k: v for k, v in self.__dict__.items() if k != "stream"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state, stream=sys.stdout)
+
+    def result(self, seed: int, row: dict) -> None:
+        status = self.rows[seed]
+        from_row(status, {k: "" if v is None else str(v) for k, v in row.items()}, self.experiment, self.columns)
+        status.status = "running"
+        self.refresh()
+
+    def set(self, seed: int, status: str, retries: int | None = None) -> None:
+        self.rows[seed].status = status
+        if retries is not None:
+            self.rows[seed].retries = retries
+
+    def event(self, line: str) -> None:
+        """A line that stays: printed above the table on a terminal."""
+        if self.tty:
+            self._erase()
+        self.print(line)
+        if self.tty:
+            self.refresh(force=True)
+
+    def refresh(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not force and now - self._last < self.every_s:
+            return
+        self._last = now
+        lines = render(list(self.rows.values()), self.experiment, self.columns)
+        if self.tty:
+            self._erase()
+            self.stream.write("\n".join(lines) + "\n")
+            self.stream.flush()
+            self._drawn = len(lines)
+        else:
+            for line in lines:
+                self.print(line)
+
+    def close(self) -> None:
+        """The final table, left on the screen (or printed once more)."""
+        self.refresh(force=True)
+        self._drawn = 0
+
+    def _erase(self) -> None:
+        if self._drawn:
+            self.stream.write(f"\x1b[{self._drawn}F\x1b[J")  # up to the table's first line, clear below
+            self._drawn = 0
