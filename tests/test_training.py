@@ -151,3 +151,37 @@ def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):
     # 0 and 1 have an old-enough newer checkpoint (1 and 2); 2's newer ones (3, 4) are too young
     assert deleted == folders[:2] and all(f.exists() for f in folders[2:])
     assert SeedFolder(0, tmp_path).prune_checkpoints(keep=2, safe_age_s=0.0) == [folders[2]]
+
+
+def _event_tags(folder) -> dict[str, list[tuple[int, float]]]:
+    """Scalars of the TensorBoard event files in a folder, read back from the TFRecord framing
+    (length, crc, event, crc) with tensorboardX's protobuf: tag -> [(step, value)]."""
+    import struct
+
+    from tensorboardX.proto import event_pb2
+
+    tags: dict[str, list[tuple[int, float]]] = {}
+    for path in sorted(folder.glob("events.out.tfevents.*")):
+        data, at = path.read_bytes(), 0
+        while at + 12 <= len(data):
+            (length,) = struct.unpack("<Q", data[at:at + 8])
+            event = event_pb2.Event.FromString(data[at + 12:at + 12 + length])
+            at += 12 + length + 4
+            for value in event.summary.value:
+                tags.setdefault(value.tag, []).append((event.step, value.simple_value))
+    return tags
+
+
+def test_tensorboard_files_carry_curricula_and_metrics_by_name(smoke_run):
+    run, _, _ = smoke_run
+    folder = run / "seed_0"
+    tags = _event_tags(folder)
+    progress = read_progress(folder)
+    for tag in ("curriculum/delta_v_weight", "train/return", "train/inspected_fraction", "train/delta_v",
+                "eval/return", "eval/inspected_fraction", "eval/rate_success", "speed/env_steps_per_s"):
+        assert tag in tags, sorted(tags)
+    # the same numbers as progress.csv, over env steps
+    assert [s for s, _ in tags["curriculum/delta_v_weight"]] == [int(r["env_steps"]) for r in progress]
+    assert [round(v, 6) for _, v in tags["curriculum/delta_v_weight"]] == \
+        [round(float(r["curriculum/delta_v_weight"]), 6) for r in progress]
+    assert not any(t.startswith("ray/") for t in tags)

@@ -69,6 +69,10 @@ class RunRecorder(tune.Callback):
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
         self._started: set[str] = set()  # trials whose start was recorded this session
         self.retries: dict[int, int] = {}  # seed -> restarts after its process died, this session
+        self._boards: dict[str, Any] = {}  # trial id -> its TensorBoard writer
+
+    def __getstate__(self) -> dict:  # Tune pickles its callbacks with the run: not open files
+        return {**self.__dict__, "_boards": {}}
 
     def on_trial_start(self, iteration, trials, trial, **info) -> None:
         if trial.trial_id in self._started:  # a retry: on_trial_recover recorded it
@@ -84,8 +88,30 @@ class RunRecorder(tune.Callback):
             self._fresh.add(trial.trial_id)
             folder.restart_progress(self.names, from_iteration=line["iteration"])
         folder.append_progress(self.names, line)
+        self._board(trial, line)
         self._log(self._line(trial, line))
         self.view.result(seed_of(trial), line)
+
+    def _board(self, trial, line: dict[str, Any]) -> None:
+        """The row's numbers as TensorBoard scalars, tagged by their progress.csv names
+        (curriculum/..., train/..., eval/...), over env steps; in the seed folder."""
+        from tensorboardX import SummaryWriter
+
+        writer = self._boards.get(trial.trial_id)
+        if writer is None:
+            writer = self._boards[trial.trial_id] = SummaryWriter(logdir=str(seed_folder_of(trial).folder),
+                                                                  filename_suffix=".corl_inspect")
+        step = int(line["env_steps"] or 0)
+        for name in self.names[len(PROGRESS_HEAD):]:
+            if line[name] != "":
+                writer.add_scalar(name, float(line[name]), global_step=step)
+        writer.add_scalar("speed/env_steps_per_s", float(line["env_steps_per_s"] or 0.0), global_step=step)
+        writer.flush()
+
+    def _close_board(self, trial) -> None:
+        writer = self._boards.pop(trial.trial_id, None)
+        if writer is not None:
+            writer.close()
 
     def _log(self, text: str) -> None:
         with self.log_file.open("a") as f:
@@ -114,6 +140,7 @@ class RunRecorder(tune.Callback):
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
         seed_folder_of(trial).prune_checkpoints(self.keep, safe_age_s=0.0)
+        self._close_board(trial)
         self.view.set(seed_of(trial), "finished")
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial.path}")
 
@@ -132,5 +159,6 @@ class RunRecorder(tune.Callback):
                    f"{Path(trial.checkpoint.path).name if trial.checkpoint else 'the start'}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
+        self._close_board(trial)
         self.view.set(seed_of(trial), "FAILED")
         self.print(f"{self.experiment.name} seed {seed_of(trial)}: FAILED, see {trial.path}")

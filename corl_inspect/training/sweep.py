@@ -117,7 +117,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     for start in skipped:
         view.set(start.seed, "finished")
     recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
-    from ray.tune.logger import JsonLoggerCallback, TBXLoggerCallback
+    from ray.tune.logger import JsonLoggerCallback
 
     run_config = tune.RunConfig(
         name=experiment.name,
@@ -128,7 +128,9 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                                                 checkpoint_at_end=True),
         # a seed whose process dies restarts from its last checkpoint, up to max_failures times
         failure_config=tune.FailureConfig(max_failures=training.max_failures, fail_fast=False),
-        callbacks=[recorder, JsonLoggerCallback(), TBXLoggerCallback()],
+        # TensorBoard files come from the recorder, under progress.csv's names (Tune's own logger
+        # would file them under ray/tune/...)
+        callbacks=[recorder, JsonLoggerCallback()],
         verbose=0,
     )
     start = time.perf_counter()
