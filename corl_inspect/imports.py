@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Sequence
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.registry import BUILTIN_MODULES, ENTRY_POINT_GROUP
+from corl_inspect.registry import import_order
 from corl_inspect.yaml_loader import load_yaml, origin_of
 
 
@@ -57,21 +56,13 @@ def module_location(name: str) -> str | None:
 
 
 def experiment_modules(paths: Sequence[str | Path], overrides: Sequence[str] = ()) -> list[ModuleSource]:
-    """Every module that loading the experiment imports, in import order, none imported here."""
+    """Every module that loading the experiment imports, in the registry's import order, none
+    imported here."""
     data, origins = load_yaml(list(paths), list(overrides))
     listed = data.get("plugins", []) if isinstance(data, dict) else []
     if not isinstance(listed, list) or not all(isinstance(m, str) for m in listed):
         raise ExperimentError("plugins must be a list of module names", file=origin_of(origins, ("plugins",)),
                               key="plugins", given=listed, allowed="e.g. [plugins.inspection]")
-    found = [ModuleSource(m, "built in", module_location(m)) for m in BUILTIN_MODULES]
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        package = ep.dist.name if ep.dist is not None else "an installed package"
-        found.append(ModuleSource(ep.value, f"entry point of {package}", module_location(ep.value)))
     source = origin_of(origins, ("plugins",)) or "the experiment"
-    found += [ModuleSource(m, f"{source}: plugins", module_location(m)) for m in listed]
-    unique: dict[str, ModuleSource] = {}
-    for module in found:  # a module named twice is imported once, for every reason given
-        seen = unique.get(module.name)
-        unique[module.name] = module if seen is None else ModuleSource(
-            module.name, f"{seen.reason}, and {module.reason}", seen.location)
-    return list(unique.values())
+    return [ModuleSource(name, ", and ".join(f"{source}: plugins" if why == "plugins" else why for why in reasons),
+                         module_location(name)) for name, reasons in import_order(listed)]

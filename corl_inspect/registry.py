@@ -36,9 +36,17 @@ def _module_plugins(module_name: str) -> tuple[type[Plugin], ...]:
     return tuple(found)
 
 
-def entry_point_modules() -> tuple[str, ...]:
-    """Modules named by installed packages under the `corl_inspect.plugins` entry-point group."""
-    return tuple(ep.value for ep in entry_points(group=ENTRY_POINT_GROUP))
+def import_order(modules: Iterable[str], use_entry_points: bool = True) -> list[tuple[str, list[str]]]:
+    """The modules a registry imports, in order, each once, with why: "built in", "entry point of
+    <package>", or "plugins" (listed by the experiment)."""
+    found: dict[str, list[str]] = {}
+    for name in BUILTIN_MODULES:
+        found.setdefault(name, []).append("built in")
+    for ep in entry_points(group=ENTRY_POINT_GROUP) if use_entry_points else ():
+        found.setdefault(ep.value, []).append(f"entry point of {ep.dist.name if ep.dist else 'an installed package'}")
+    for name in modules:
+        found.setdefault(name, []).append("plugins")
+    return list(found.items())
 
 
 @dataclass(frozen=True)
@@ -49,9 +57,8 @@ class Registry:
 
     @classmethod
     def from_modules(cls, modules: Iterable[str], use_entry_points: bool = True) -> "Registry":
-        names = list(BUILTIN_MODULES) + (list(entry_point_modules()) if use_entry_points else []) + list(modules)
         classes: dict[tuple[str, str], type[Plugin]] = {}
-        for module_name in dict.fromkeys(names):
+        for module_name, _ in import_order(modules, use_entry_points):
             for plugin in _module_plugins(module_name):
                 if not (isinstance(plugin, type) and issubclass(plugin, PLUGIN_KINDS) and plugin.name):
                     raise ExperimentError(

@@ -116,6 +116,11 @@ class SeedFolder:
     def experiment(self) -> Experiment:
         return load_experiment(self.experiment_file)
 
+    def plugin_modules(self) -> list[str]:
+        """The `plugins:` of this seed's experiment.yaml, read as data (nothing imported)."""
+        data = yaml.safe_load(self.experiment_file.read_text())
+        return list(data.get("plugins") or []) if isinstance(data, dict) else []
+
     def check(self) -> str:
         """The experiment's name, once run_info.json and experiment.yaml, read as plain data, say
         they belong to this seed; an error naming the file otherwise."""
@@ -147,9 +152,7 @@ class SeedFolder:
         seed that starts again (resumed, or retried) adds its session to `restarts`, keeping
         the first session's record."""
         self.folder.mkdir(parents=True, exist_ok=True)
-        data, _ = apply_override(experiment.to_plain(), {}, f"training.seeds=[{self.seed}]")
-        write_text(self.experiment_file, Experiment.to_yaml_data(data))
-        info_file = self.folder / RUN_INFO_FILE
+        info_file = self.folder / RUN_INFO_FILE  # first: a seed folder with an experiment has its run_info
         try:
             first = json.loads(info_file.read_text())
         except (OSError, ValueError):
@@ -158,6 +161,8 @@ class SeedFolder:
             first.setdefault("restarts", []).append(run_info)
             run_info = first
         write_text(info_file, json.dumps(run_info, indent=1))
+        data, _ = apply_override(experiment.to_plain(), {}, f"training.seeds=[{self.seed}]")
+        write_text(self.experiment_file, Experiment.to_yaml_data(data))
 
     def record_restart(self, entry: dict[str, Any]) -> None:
         """Add a restart (e.g. a retry after the trial's process died) to run_info's `restarts`."""
@@ -180,7 +185,7 @@ class SeedFolder:
         rows = self.progress()
         keep = [r for r in rows if int(r["iteration"]) < from_iteration]
         if len(keep) < len(rows):
-            write_csv(self.folder / f"{PROGRESS_FILE}.{int(time.time())}.dropped", rows[len(keep):])
+            write_csv(self.folder / f"{PROGRESS_FILE}.{time.time_ns()}.dropped", rows[len(keep):])
         write_csv(self.folder / PROGRESS_FILE, keep, columns)
 
     def append_progress(self, columns: list[str], row: dict[str, Any]) -> None:
@@ -208,9 +213,23 @@ class SeedFolder:
         return read_csv(self.folder / PROGRESS_FILE)
 
     def checkpoints(self) -> list[Path]:
-        """Complete checkpoints (with a policy module inside), oldest first."""
-        found = [p for p in self.folder.glob("checkpoint_*") if (p / MODULE_PATH).is_dir()]
-        return sorted(found, key=checkpoint_index)
+        """Complete checkpoints, oldest first: those marked whole on disk (`complete.json`); in a
+        run older than the marks, those with a policy module inside."""
+        found = sorted((p for p in self.folder.glob("checkpoint_*") if (p / MODULE_PATH).is_dir()),
+                       key=checkpoint_index)
+        marked = [p for p in found if read_checkpoint_mark(p) is not None]
+        return marked or [p for p in found if "iteration" in read_trainer_state(p)]
+
+    def newest_complete(self) -> tuple[Path, dict[str, Any]] | None:
+        """The newest complete checkpoint and its {"iteration", "env_steps"}, or None."""
+        kept = self.checkpoints()
+        if not kept:
+            return None
+        mark = read_checkpoint_mark(kept[-1])
+        if mark is None:  # a run older than the marks: the trainer's own state
+            state = read_trainer_state(kept[-1])
+            mark = {"iteration": state["iteration"], "env_steps": state.get("steps_before", 0)}
+        return kept[-1], mark
 
     def checkpoint(self, which: str = "final") -> Path:
         """`final` (the newest), `best` (highest in-training evaluation return among those kept)
@@ -263,13 +282,9 @@ class LoadPlan:
     run: "RunFolder"
     checkpoints: dict[int, Path]
 
-    def pickles(self) -> list[Path]:
-        """The pickle files that loading the policies unpickles (code may run as they load)."""
-        return [c / MODULE_PATH / name for c in self.checkpoints.values() for name in MODULE_FILES
-                if name.endswith(".pkl")]
-
-    def describe(self) -> str:
-        """Lines saying what will be imported and unpickled, before it is (docs/security.md)."""
+    def describe(self, whole: bool = False) -> str:
+        """Lines saying what will be imported and unpickled, before it is (docs/security.md);
+        `whole`: every pickle of the checkpoints (a resume), not only the policy module's."""
         from corl_inspect.imports import experiment_modules
 
         first = self.run.seeds()[0].experiment_file
@@ -277,8 +292,11 @@ class LoadPlan:
         text = f"loading {self.run.path}: imports {modules} (the experiment's plugins)"
         if self.checkpoints:
             chosen = ", ".join(f"{seed_dir_name(seed)}/{c.name}" for seed, c in self.checkpoints.items())
-            pickles = ", ".join(n for n in MODULE_FILES if n.endswith(".pkl"))
-            text += f"; unpickles {pickles} in {'/'.join(MODULE_PATH.parts)} of {chosen}"
+            if whole:
+                text += f"; unpickles every *.pkl of {chosen}"
+            else:
+                pickles = ", ".join(n for n in MODULE_FILES if n.endswith(".pkl"))
+                text += f"; unpickles {pickles} in {'/'.join(MODULE_PATH.parts)} of {chosen}"
         return text + "; a run folder is code: load only one you trust (docs/security.md)"
 
 
@@ -344,10 +362,11 @@ class RunFolder:
     def checked_seeds(self) -> list[SeedFolder]:
         """`seeds()`, each checked (`SeedFolder.check`), all of one experiment."""
         seeds = self.seeds()
-        names = {s.check() for s in seeds}
-        if len(names) > 1:
-            raise ExperimentError("the seed folders hold different experiments", given=str(self.path),
-                                  allowed=f"one experiment per run folder, found {sorted(names)}")
+        kinds = {s.folder.name: (s.check(), tuple(s.plugin_modules())) for s in seeds}
+        if len(set(kinds.values())) > 1:  # one experiment, one set of imports (what describe() says)
+            shown = "; ".join(f"{folder}: {name}, plugins {list(plugins)}" for folder, (name, plugins) in kinds.items())
+            raise ExperimentError("the seed folders hold different experiments or plugin lists", file=str(self.path),
+                                  given=shown, allowed="one experiment per run folder, as train writes it")
         return seeds
 
     def output_dir(self, name: str) -> Path:

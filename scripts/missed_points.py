@@ -1,16 +1,18 @@
 """Which points a trained policy leaves uninspected when an episode times out, and why: per
 missed point, how often it is missed, where it lies, and in how many of the steps after the
-policy's last new point it was in view, lit, and both.
+policy's last new point it was above the deputy's horizon, lit, and both.
 
     .venv/bin/python scripts/missed_points.py runs/quickstart_blinn_phong --episodes 100 \\
         --set env.filters=@experiments/parts/rta.yaml
 
 Runs the evaluation's starts (training.evaluation.seed, the evaluation overrides, then --set)
-with each seed's final policy, recording every step (the report's episode recorder). "In view"
-and "lit" are the geometric tests of the task with a sphere of the chief's radius at the origin
-(in the perception cone: p . n >= r; lit by the binary ray model: n . s > 0, n the point's
-outward normal, p the deputy's position, s the Sun direction); the Blinn-Phong model accepts a
-subset of the lit ones.
+with each seed's final policy, recording every step (the report's episode recorder). "Above
+the horizon" and "lit" are geometric tests with a sphere of the chief's radius at the origin
+(above the horizon: p . n >= r, the point not hidden by the sphere, a necessary condition of
+being in view, so its count is an upper bound; lit by the binary ray model: n . s > 0; n the
+point's outward normal, p the deputy's position, s the Sun direction); the Blinn-Phong model
+accepts a subset of the lit ones. The step counts are summed over episodes, per episode the
+largest over its missing points.
 """
 from __future__ import annotations
 
@@ -76,7 +78,7 @@ def main() -> None:
         both = sum(int(f["both"].max()) for f in stats)
         far = np.median([np.median(f["distance"]) for f in stats])
         print(f"after the last new point ({steps} steps over {len(stats)} episodes, median distance {far:.0f} m): "
-              f"a missing point in view on {view} steps, in view and lit on {both}")
+              f"a missing point above the horizon on {view} steps, above the horizon and lit on {both}")
 
 
 if __name__ == "__main__":

@@ -45,10 +45,15 @@ def test_a_changed_experiment_is_refused_with_the_keys_that_differ(smoke_run, tm
         plan_resume(load_experiment(SMOKE), not_a_run)
 
 
-def test_differing_keys_sees_added_removed_and_changed_values():
-    old = {"a": {"b": 1, "c": [1, 2]}, "training": {"seeds": [0], "timesteps": 5}}
-    new = {"a": {"b": 1, "c": [1, 3], "d": 0}, "training": {"seeds": [0, 1], "timesteps": 9}}
-    assert differing_keys(old, new) == ["a.c", "a.d"]
+def test_differing_keys_compare_what_is_trained_not_how_it_is_shown():
+    old = load_experiment(SMOKE)
+    same = load_experiment(SMOKE, ["description=renamed", "report.status=[return]", "training.seeds=[0, 1]",
+                                   "training.timesteps=960", "metrics.delta_v.label=fuel"])
+    assert differing_keys(old, same) == []
+    changed = load_experiment(SMOKE, ["env.rewards.delta_v.weight=0.02",
+                                      "env.rewards.bonus={plugin: done_reward, done: success, value: 1.0}"])
+    assert differing_keys(old, changed) == ["env.rewards.bonus.done", "env.rewards.bonus.plugin",
+                                            "env.rewards.bonus.value", "env.rewards.delta_v.weight"]
 
 
 def test_checkpoints_deleted_start_again_and_say_so(smoke_run, tmp_path):
@@ -93,6 +98,13 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
     again = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2]", "training.timesteps=960"]), tmp_path,
                   resume=True, printer=lines.append)
     assert all("budget of 960 reached: nothing to do" in line for line in lines[:3]) and len(again) == 3
+    # the same budget with one more seed: the finished ones stay, the new one trains
+    lines.clear()
+    more = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2, 3]", "training.timesteps=960"]), tmp_path,
+                 resume=True, printer=lines.append)
+    assert [r.status for r in more] == ["TERMINATED"] * 4 and "seed 3: new in this run folder" in "\n".join(lines)
+    assert [int(r["iteration"]) for r in read_csv(folder / "seed_3" / "progress.csv")] == [1, 2, 3, 4]
+    assert [int(r["iteration"]) for r in read_csv(folder / "seed_0" / "progress.csv")] == [1, 2, 3, 4]
 
 
 # --- kills at several moments, each compared with the checkpoints on disk ---------------------
@@ -189,35 +201,41 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
 
 # --- automatic retry ---------------------------------------------------------------------------
 
-def _trial_pid(seed_dir: Path) -> int | None:
-    """The PID of the process training the seed, as Tune records it in every result."""
+def _trial_pid(seed_dir: Path, after_iteration: int = 0) -> int | None:
+    """The PID of the process training the seed, as Tune records it in every result (from a
+    result past `after_iteration`, so not an earlier session's)."""
     import json
 
     try:
         lines = (seed_dir / "result.json").read_text().strip().splitlines()
-        return int(json.loads(lines[-1])["pid"]) if lines else None
+        last = json.loads(lines[-1]) if lines else {}
+        return int(last["pid"]) if last.get("training_iteration", 0) > after_iteration else None
     except (OSError, ValueError, KeyError):
         return None
 
 
 def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path):
-    """kill -9 of the trial's own process (its PID from result.json), mid-run: Tune restarts it
-    from its last checkpoint without anyone typing anything; the seed finishes with one row per
-    iteration, env steps and curriculum unbroken, and the summary and run_info say it was retried."""
+    """A run resumed to a larger budget, then kill -9 of the trial's own process (its PID from
+    result.json) mid-run: Tune restarts it from its last checkpoint without anyone typing
+    anything; the seed finishes with one row per iteration, env steps and curriculum unbroken,
+    TensorBoard told to forget the retrained steps, and the summary and run_info say it was retried."""
     out = tmp_path / "runs"
     command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
-               "--timesteps", "4800", "--set", "training.checkpoint_every=3"]
+               "--set", "training.checkpoint_every=3"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     seed_dir = out / "smoke" / "seed_0"
+    first = subprocess.run([*command, "--timesteps", "960"], cwd=ROOT, env=env, capture_output=True, text=True,
+                           timeout=300)
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     log = (tmp_path / "train.log").open("w")
-    process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                               start_new_session=True)
+    process = subprocess.Popen([*command, "--timesteps", "4800", "--resume"], cwd=ROOT, env=env, stdout=log,
+                               stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline, killed = time.time() + 240, None
         while time.time() < deadline and process.poll() is None:
             rows = len(read_csv(seed_dir / "progress.csv")) if seed_dir.is_dir() else 0
             if rows >= 8 and rows % 3 == 2:  # between two checkpoints: work to redo
-                killed = _trial_pid(seed_dir)
+                killed = _trial_pid(seed_dir, after_iteration=4)  # this session's trial
                 if killed is not None and killed != process.pid:
                     os.kill(killed, signal.SIGKILL)
                     break
@@ -239,8 +257,15 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
     weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
     np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
-    restarts = RunFolder(out / "smoke").seeds()[0].restarts()
-    assert len(restarts) == 1 and restarts[0]["retry"] == 1 and restarts[0]["from_checkpoint"]
+    restarts = RunFolder(out / "smoke").seeds()[0].restarts()  # the resume, then the retry
+    assert len(restarts) == 2 and "--resume" in restarts[0]["command"]
+    assert restarts[1]["retry"] == 1 and restarts[1]["from_checkpoint"]
+    assert "continues from checkpoint_000001 (iteration 4" in said  # the resume's start, said
+    assert "unpickles every *.pkl of seed_0/checkpoint_000001" in said
+    from tests.test_training import _event_starts
+
+    restart_steps = [int(r["env_steps"]) for r in progress if int(r["iteration"]) in (5,)]
+    assert restart_steps[0] in _event_starts(seed_dir)  # TensorBoard purges from each restart on
     assert _trial_pid(seed_dir) != killed  # the rest ran in a new process
     assert all(re.fullmatch(r"127\.0\.0\.1/[0-9a-f]{8}", r["node"]) for r in progress)  # where each ran
 

@@ -172,6 +172,24 @@ def _event_tags(folder) -> dict[str, list[tuple[int, float]]]:
     return tags
 
 
+def _event_starts(folder) -> list[int]:
+    """The purge steps of a folder's event files: TensorBoard drops earlier files' events from each on."""
+    import struct
+
+    from tensorboardX.proto import event_pb2
+
+    starts = []
+    for path in sorted(folder.glob("events.out.tfevents.*")):
+        data, at = path.read_bytes(), 0
+        while at + 12 <= len(data):
+            (length,) = struct.unpack("<Q", data[at:at + 8])
+            event = event_pb2.Event.FromString(data[at + 12:at + 12 + length])
+            at += 12 + length + 4
+            if event.HasField("session_log") and event.session_log.status == event_pb2.SessionLog.START:
+                starts.append(event.step)
+    return starts
+
+
 def test_tensorboard_files_carry_curricula_and_metrics_by_name(smoke_run):
     run, _, _ = smoke_run
     folder = run / "seed_0"

@@ -39,7 +39,10 @@ class ExperimentPPO(PPO):
         self._steps_before = 0  # env steps sampled before the current iteration
         super().setup(config)
         start = config.env_config.get(CONTINUE_FROM, {}).get(str(config.seed))
-        if start:  # a resumed sweep: this seed goes on from its newest complete checkpoint on disk
+        # a resumed sweep: this seed goes on from its newest complete checkpoint on disk. On a retry
+        # (the process died) Tune restores the trial's newest checkpoint after this; the starting one
+        # may be pruned by then, and is then not needed.
+        if start and Path(start).is_dir():
             self.continue_from(Path(start))
 
     def continue_from(self, checkpoint: Path) -> None:

@@ -87,6 +87,8 @@ class RunRecorder(tune.Callback):
         if trial.trial_id not in self._fresh:  # resumed: drop rows past the checkpoint we restart from
             self._fresh.add(trial.trial_id)
             folder.restart_progress(self.names, from_iteration=line["iteration"])
+            self._close_board(trial)  # and TensorBoard forgets what was trained past the restart
+            self._boards[trial.trial_id] = self._open_board(trial, purge_step=int(line["env_steps"] or 0))
         folder.append_progress(self.names, line)
         self._board(trial, line)
         self._log(self._line(trial, line))
@@ -95,18 +97,23 @@ class RunRecorder(tune.Callback):
     def _board(self, trial, line: dict[str, Any]) -> None:
         """The row's numbers as TensorBoard scalars, tagged by their progress.csv names
         (curriculum/..., train/..., eval/...), over env steps; in the seed folder."""
-        from tensorboardX import SummaryWriter
-
-        writer = self._boards.get(trial.trial_id)
-        if writer is None:
-            writer = self._boards[trial.trial_id] = SummaryWriter(logdir=str(seed_folder_of(trial).folder),
-                                                                  filename_suffix=".corl_inspect")
+        writer = self._boards.get(trial.trial_id) or self._open_board(trial)
+        self._boards[trial.trial_id] = writer
         step = int(line["env_steps"] or 0)
         for name in self.names[len(PROGRESS_HEAD):]:
             if line[name] != "":
                 writer.add_scalar(name, float(line[name]), global_step=step)
         writer.add_scalar("speed/env_steps_per_s", float(line["env_steps_per_s"] or 0.0), global_step=step)
         writer.flush()
+
+    @staticmethod
+    def _open_board(trial, purge_step: int | None = None):
+        """A writer in the seed folder; `purge_step`: TensorBoard drops the events of earlier files
+        at and after that step (the rows a restart trains again)."""
+        from tensorboardX import SummaryWriter
+
+        return SummaryWriter(logdir=str(seed_folder_of(trial).folder), filename_suffix=".corl_inspect",
+                             purge_step=purge_step)
 
     def _close_board(self, trial) -> None:
         writer = self._boards.pop(trial.trial_id, None)
@@ -154,9 +161,11 @@ class RunRecorder(tune.Callback):
         cause = _last_line(trial.error_file)
         seed_folder_of(trial).record_restart({"retry": self.retries[seed], "cause": cause,
                                               "from_checkpoint": trial.checkpoint.path if trial.checkpoint else None})
+        resumed_from = trial.config.get("env_config", {}).get("continue_from", {}).get(str(seed))
+        start = (Path(trial.checkpoint.path).name if trial.checkpoint else
+                 Path(resumed_from).name if resumed_from else "the start")
         self.print(f"{self.experiment.name} seed {seed}: its process died ({cause}); retry "
-                   f"{self.retries[seed]} of {self.experiment.training.max_failures}, from "
-                   f"{Path(trial.checkpoint.path).name if trial.checkpoint else 'the start'}")
+                   f"{self.retries[seed]} of {self.experiment.training.max_failures}, from {start}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self._close_board(trial)

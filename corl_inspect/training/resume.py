@@ -12,16 +12,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import (RunFolder, SeedFolder, check_checkpoint, read_checkpoint_mark,
-                                     read_trainer_state, seed_dir_name)
+from corl_inspect.run_folder import RunFolder, SeedFolder, seed_dir_name
 from corl_inspect.yaml_loader import leaf_paths
 
 # what may change between the run folder's experiment and the resumed one
-RESUMABLE_KEYS = ("training.seeds", "training.timesteps", "training.max_failures")
+RESUMABLE_KEYS = ("training.seeds", "training.timesteps", "training.max_failures")  # dotted keys
 
 
 @dataclass(frozen=True)
@@ -44,14 +41,35 @@ class SeedStart:
                 f"{self.env_steps:,} env steps) to {budget:,} env steps")
 
 
-def differing_keys(old: Any, new: Any, ignore: tuple[str, ...] = RESUMABLE_KEYS) -> list[str]:
-    """Dotted keys whose values differ between two plain experiments (absent on one side included)."""
-    def leaves(data):
-        return {".".join(map(str, path)): value for path, value in _leaf_values(data)}
+def trained_settings(experiment: Experiment) -> dict[str, Any]:
+    """What an experiment trains, as dotted keys with every default filled in: each plugin and its
+    checked parameters, the info keys, the metrics, the algorithm and the training section (less
+    what a resume may change). Its name, description and report (how results are shown) are not
+    part of it."""
+    settings: dict[str, Any] = {"plugins": sorted(experiment.data.get("plugins", []))}
+    for section, components in experiment.components.items():
+        for c in components:
+            where = "env.simulator" if section == "simulator" else f"env.{section}.{c.key}"
+            settings[f"{where}.plugin"] = c.plugin.name
+            for name, value in c.params.model_dump(mode="json").items():
+                settings[f"{where}.{name}"] = value
+    settings.update({f"env.info.{k}": v for k, v in experiment.info.items()})
+    for name, metric in experiment.metrics.items():
+        for key, value in metric.model_dump(mode="json", exclude={"label", "scale"}).items():
+            settings[f"metrics.{name}.{key}"] = value
+    for part in ("algorithm", "training"):
+        spec = getattr(experiment, part)
+        for path, value in _leaf_values(spec.model_dump(mode="json") if spec is not None else {}):
+            key = ".".join([part, *map(str, path)])
+            if key not in RESUMABLE_KEYS:
+                settings[key] = value
+    return settings
 
-    a, b = leaves(old), leaves(new)
-    return sorted(k for k in a.keys() | b.keys()
-                  if a.get(k, _ABSENT) != b.get(k, _ABSENT) and not k.startswith(ignore))
+
+def differing_keys(old: Experiment, new: Experiment) -> list[str]:
+    """The dotted keys whose trained settings differ (present on one side only included)."""
+    a, b = trained_settings(old), trained_settings(new)
+    return sorted(k for k in a.keys() | b.keys() if a.get(k, _ABSENT) != b.get(k, _ABSENT))
 
 
 _ABSENT = object()
@@ -65,22 +83,18 @@ def _leaf_values(data: Any):
         yield path, value
 
 
-def _seed_data(seed: SeedFolder) -> dict:
-    return yaml.safe_load(seed.experiment_file.read_text())
-
-
 def plan_resume(experiment: Experiment, folder: Path) -> list[SeedStart]:
     """Per seed of the experiment's `training.seeds`, where it starts; an error if the run folder
     holds a different experiment (the differing keys listed) or a larger budget than asked."""
     run = RunFolder(folder)
     if any(folder.glob("seed_*/experiment.yaml")):
         existing = {s.seed: s for s in run.checked_seeds()}
-    elif any(folder.glob("experiment_state-*.json")):  # killed before any seed began: all start afresh
-        existing = {}
+    elif any(folder.glob("experiment_state-*.json")) or (folder / "tuner.pkl").is_file():
+        existing = {}  # killed before any seed began: all start afresh
     else:
-        raise ExperimentError("not a run folder: nothing to resume in it", given=str(folder),
-                              allowed="RUNS/<experiment> as written by corl-inspect train (seed_<s>/experiment.yaml)")
-    new = experiment.to_plain()
+        raise ExperimentError("not a run folder: nothing to resume in it (no seed_<s>/experiment.yaml, no Tune state)",
+                              file=str(folder), key="--resume",
+                              allowed="RUNS/<experiment> as written by corl-inspect train")
     budget = experiment.training.timesteps
     starts = []
     for seed in experiment.training.seeds:
@@ -88,49 +102,30 @@ def plan_resume(experiment: Experiment, folder: Path) -> list[SeedStart]:
         if folder_of_seed is None:
             starts.append(SeedStart(seed, None, new=True))
             continue
-        old = _seed_data(folder_of_seed)
-        changed = differing_keys(old, new)
+        old = folder_of_seed.experiment()
+        changed = differing_keys(old, experiment)
         if changed:
-            shown = "; ".join(f"{k}: {_get(old, k)!r} -> {_get(new, k)!r}" for k in changed[:12])
+            before, after = trained_settings(old), trained_settings(experiment)
+            shown = "; ".join(f"{k}: {before.get(k)!r} -> {after.get(k)!r}" for k in changed[:12])
             raise ExperimentError(
                 f"the experiment differs from the one this run folder was trained with, in {len(changed)} key(s): "
                 f"{shown}", file=str(folder_of_seed.experiment_file), key=", ".join(changed[:12]),
-                allowed=f"the same experiment; only {', '.join(RESUMABLE_KEYS)} (--seeds, --timesteps) may "
-                        "change on --resume (another --output for a new run)")
-        trained_for = int(old["training"]["timesteps"])
+                allowed=f"the same experiment; only {', '.join(RESUMABLE_KEYS)} (--seeds, --timesteps), the "
+                        "description and the report section may change on --resume (another --output for a new "
+                        "run)")
+        trained_for = old.training.timesteps
         if budget < trained_for:
             raise ExperimentError(f"{seed_dir_name(seed)} was trained for {trained_for:,} env steps; a resume cannot "
-                                  "shrink the budget", key="training.timesteps", given=budget,
-                                  allowed=f"at least {trained_for:,}")
+                                  "shrink the budget", file=str(folder_of_seed.experiment_file),
+                                  key="training.timesteps", given=budget, allowed=f"at least {trained_for:,}")
         starts.append(_start_of(folder_of_seed, budget))
     return starts
 
 
 def _start_of(seed: SeedFolder, budget: int) -> SeedStart:
-    """From the newest checkpoint marked whole; a run older than the marks: the newest with
-    RLlib's layout and the trainer's state."""
-    checkpoints = seed.checkpoints()
-    marked = [c for c in checkpoints if read_checkpoint_mark(c) is not None]
-    for checkpoint in reversed(marked or checkpoints):
-        mark = read_checkpoint_mark(checkpoint) or _unmarked(checkpoint)
-        if mark is not None:
-            steps = int(mark["env_steps"])
-            return SeedStart(seed.seed, checkpoint, int(mark["iteration"]), steps, done=steps >= budget)
-    return SeedStart(seed.seed, None)
-
-
-def _unmarked(checkpoint: Path) -> dict | None:
-    state = read_trainer_state(checkpoint)
-    try:
-        check_checkpoint(checkpoint)
-    except ExperimentError:
-        return None
-    return {"iteration": state["iteration"], "env_steps": state["steps_before"]} if "iteration" in state else None
-
-
-def _get(data: Any, dotted: str) -> Any:
-    for part in dotted.split("."):
-        if not isinstance(data, dict) or part not in data:
-            return None
-        data = data[part]
-    return data
+    found = seed.newest_complete()
+    if found is None:
+        return SeedStart(seed.seed, None)
+    checkpoint, mark = found
+    steps = int(mark["env_steps"])
+    return SeedStart(seed.seed, checkpoint, int(mark["iteration"]), steps, done=steps >= budget)

@@ -142,6 +142,9 @@ class LiveView:
         status.status = "running"
         self.refresh()
 
+    def begin(self, seed: int, env_steps: int, status: str) -> None:
+        self.rows[seed].env_steps, self.rows[seed].status = env_steps, status
+
     def set(self, seed: int, status: str, retries: int | None = None) -> None:
         self.rows[seed].status = status
         if retries is not None:

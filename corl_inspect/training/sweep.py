@@ -15,7 +15,7 @@ from typing import Callable
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, RunFolder, seed_dir_name
+from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint, seed_dir_name
 from corl_inspect.training.progress import RunRecorder, seed_of
 from corl_inspect.training.resume import SeedStart, plan_resume
 from corl_inspect.training.status import LiveView
@@ -87,6 +87,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     folder.parent.mkdir(parents=True, exist_ok=True)
     to_train = [s for s in starts if not s.done]
     skipped = [_finished_result(folder, s) for s in starts if s.done]
+    resumed = {s.seed: check_checkpoint(s.checkpoint) for s in to_train if s.checkpoint is not None}
     if not to_train:  # said without starting Ray
         for start in starts:
             printer(f"  {start.line(training.timesteps)}")
@@ -108,14 +109,16 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
             f"up to {max(cpus // need, 1)} seed(s) at once; writing {folder}")
     for start in starts if resume else ():
         printer(f"  {start.line(training.timesteps)}")
+    if resumed:  # what a resume loads, checked before Ray started
+        printer(LoadPlan(RunFolder(folder), resumed).describe(whole=True))
 
     continue_from = {str(s.seed): str(s.checkpoint) for s in to_train if s.checkpoint is not None}
     config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
     param_space = config.debugging(seed=tune.grid_search([s.seed for s in to_train]))
     folder.mkdir(parents=True, exist_ok=True)
-    view = LiveView(experiment, [s.seed for s in to_train], printer)
-    for start in skipped:
-        view.set(start.seed, "finished")
+    view = LiveView(experiment, [s.seed for s in starts], printer)
+    for start in starts:  # where each begins (the seeds already at the budget: finished)
+        view.begin(start.seed, start.env_steps, "finished" if start.done else "pending")
     recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
     from ray.tune.logger import JsonLoggerCallback
 

@@ -1,0 +1,99 @@
+"""A grid of variants: every combination of the values of some settings, each a whole experiment.
+
+`grid: {KEY: [V1, V2], ...}` in the experiment file (or `train --grid KEY=V1,V2`) names settings
+as `--set` does; each combination is a variant, loaded and checked like an experiment with those
+overrides, and trained for every seed. Variants are named from their values, readably, stably and
+safely for a file system: `KEY_LAST_PART=VALUE` pairs joined by `,`.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import re
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from corl_inspect.errors import ExperimentError
+from corl_inspect.experiment import Experiment
+from corl_inspect.load import load_experiment
+
+GRID_KEY = "grid"
+GRID_FILE = "grid.json"  # at the top of a grid's run folder: the variants and their overrides
+
+
+@dataclass(frozen=True)
+class Variant:
+    name: str  # its folder in the run folder
+    overrides: tuple[str, ...]  # KEY=VALUE, in the grid's key order
+    experiment: Experiment
+
+
+def parse_grid_option(text: str) -> tuple[str, list[Any]]:
+    """`KEY=V1,V2,...` (a value may be YAML, with commas inside brackets or braces)."""
+    key, sep, values = text.partition("=")
+    if not sep or not key.strip() or not values.strip():
+        raise ExperimentError("a grid option is KEY=V1,V2,...", key="--grid", given=text,
+                              allowed="e.g. --grid algorithm.lr=1e-4,3e-4")
+    parts, depth, current = [], 0, ""
+    for char in values:
+        depth += char in "[{" and 1 or (char in "]}" and -1 or 0)
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    parts.append(current)
+    try:
+        return key.strip(), [yaml.safe_load(p) for p in parts]
+    except yaml.YAMLError as exc:
+        raise ExperimentError(f"a grid value is not YAML: {exc}", key="--grid", given=text) from None
+
+
+def grid_of(data: Mapping[str, Any], options: Sequence[str] = ()) -> dict[str, list[Any]]:
+    """The grid: the file's `grid:` mapping, then each `--grid` option (which replaces a key's values)."""
+    grid = data.get(GRID_KEY) or {}
+    if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
+        raise ExperimentError("grid must map each setting to a non-empty list of values", key=GRID_KEY,
+                              given=grid, allowed="e.g. grid: {algorithm.lr: [1.0e-4, 3.0e-4]}")
+    grid = {str(k): list(v) for k, v in grid.items()}
+    for option in options:
+        key, values = parse_grid_option(option)
+        grid[key] = values
+    for key, values in grid.items():
+        if len({json.dumps(v, sort_keys=True) for v in values}) < len(values):
+            raise ExperimentError("a grid key lists a value twice", key=f"{GRID_KEY}.{key}", given=values)
+    return grid
+
+
+def variant_name(assignment: Sequence[tuple[str, Any]]) -> str:
+    """`lr=0.0003,deadband=0.05`: the last part of each key and its value, with every character
+    outside [A-Za-z0-9._=+-] replaced by `_`."""
+    def text(value: Any) -> str:
+        return json.dumps(value, sort_keys=True, separators=(",", ":")) if isinstance(value, (list, dict)) else str(value)
+
+    pairs = [f"{key.rsplit('.', 1)[-1]}={text(value)}" for key, value in assignment]
+    return re.sub(r"[^A-Za-z0-9._=+\-,]", "_", ",".join(pairs))
+
+
+def variants(paths, overrides: Sequence[str], grid: Mapping[str, list[Any]]) -> list[Variant]:
+    """Every combination of the grid, each loaded and checked as an experiment (the same errors
+    as `--set`, naming the grid key); the grid itself is not part of any variant."""
+    keys = list(grid)
+    found: list[Variant] = []
+    for values in itertools.product(*(grid[k] for k in keys)):
+        assignment = list(zip(keys, values))
+        extra = tuple(f"{k}={json.dumps(v)}" for k, v in assignment)
+        try:
+            experiment = load_experiment(paths, [*overrides, f"{GRID_KEY}=null", *extra])
+        except ExperimentError as exc:
+            raise ExperimentError(f"grid variant {variant_name(assignment)}: {exc.problem}", file=exc.file,
+                                  key=exc.key, given=exc.given if hasattr(exc, "given") else None,
+                                  allowed=exc.allowed) from None
+        found.append(Variant(variant_name(assignment), extra, experiment))
+    names = [v.name for v in found]
+    if len(set(names)) < len(names):
+        raise ExperimentError("two grid variants get the same folder name", key=GRID_KEY, given=names,
+                              allowed="grid keys whose last parts differ")
+    return found
