@@ -66,6 +66,14 @@ def _train(args) -> int:
     if args.timesteps:
         overrides.append(f"training.timesteps={args.timesteps}")
     experiment = load_experiment(args.experiment, overrides)
+    budget_given = args.timesteps or any(o.split("=", 1)[0].strip() == "training.timesteps" for o in overrides)
+    if args.resume and not budget_given:  # the run's own budget, not the file's, unless one is asked for
+        from corl_inspect.training.resume import run_budget
+
+        budget = run_budget(Path(args.output), experiment.name)
+        if budget is not None and budget != experiment.training.timesteps:
+            print(f"resuming at the run folder's budget of {budget:,} env steps per seed (--timesteps to change it)")
+            experiment = load_experiment(args.experiment, [*overrides, f"training.timesteps={budget}"])
     from corl_inspect.training.sweep import train
 
     results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose,

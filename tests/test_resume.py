@@ -105,6 +105,11 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
     assert [r.status for r in more] == ["TERMINATED"] * 4 and "seed 3: new in this run folder" in "\n".join(lines)
     assert [int(r["iteration"]) for r in read_csv(folder / "seed_3" / "progress.csv")] == [1, 2, 3, 4]
     assert [int(r["iteration"]) for r in read_csv(folder / "seed_0" / "progress.csv")] == [1, 2, 3, 4]
+    # from the command line without --timesteps: the run folder's budget (960), not the file's (480)
+    from corl_inspect.cli import main
+
+    assert main(["train", str(SMOKE), "--resume", "--seeds", "0", "4", "--output", str(tmp_path)]) == 0
+    assert int(read_csv(folder / "seed_4" / "progress.csv")[-1]["env_steps"]) >= 960
 
 
 # --- kills at several moments, each compared with the checkpoints on disk ---------------------

@@ -122,6 +122,19 @@ def plan_resume(experiment: Experiment, folder: Path) -> list[SeedStart]:
     return starts
 
 
+def run_budget(output: Path, name: str) -> int | None:
+    """The largest `training.timesteps` the seed folders of the run `output/name` were trained
+    for (read as data), or None when there is no such run yet."""
+    import yaml
+
+    budgets = []
+    for path in RunFolder.of(output, name).path.glob("seed_*/experiment.yaml"):
+        data = yaml.safe_load(path.read_text())
+        if isinstance(data, dict) and isinstance((data.get("training") or {}).get("timesteps"), int):
+            budgets.append(data["training"]["timesteps"])
+    return max(budgets, default=None)
+
+
 def _start_of(seed: SeedFolder, budget: int) -> SeedStart:
     found = seed.newest_complete()
     if found is None:
