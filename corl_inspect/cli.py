@@ -77,7 +77,7 @@ def _train(args) -> int:
     from corl_inspect.training.sweep import train
 
     results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose,
-                    insecure_cluster=args.insecure_cluster)
+                    insecure_cluster=args.insecure_cluster, grid_options=args.grid)
     return 0 if all(r.status != "ERROR" for r in results) else 1
 
 
@@ -86,7 +86,11 @@ def _status(args) -> int:
 
     from corl_inspect.training.status import render, status_columns, status_from_folder
 
-    experiment, rows = status_from_folder(Path(args.run_dir))
+    from corl_inspect.grid import expand_runs
+
+    tables = [status_from_folder(d) for d in expand_runs([Path(args.run_dir)])]
+    experiment = tables[0][0]
+    rows = [row for _, found in tables for row in found]
     print("\n".join(render(rows, experiment, status_columns(experiment))))
     return 0
 
@@ -96,8 +100,11 @@ def _evaluate(args) -> int:
 
     from corl_inspect.evaluation.evaluate import evaluate_run
 
-    evaluate_run(Path(args.run_dir), episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
-                 seed=args.seed, reps=args.bootstrap_reps)
+    from corl_inspect.grid import expand_runs
+
+    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+        evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
+                     seed=args.seed, reps=args.bootstrap_reps)
     return 0
 
 
@@ -106,7 +113,10 @@ def _report(args) -> int:
 
     from corl_inspect.evaluation.report import write_report
 
-    write_report(Path(args.run_dir), seed=args.seed, episodes=tuple(args.episodes), animate=not args.no_animation)
+    from corl_inspect.grid import expand_runs
+
+    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+        write_report(run_dir, seed=args.seed, episodes=tuple(args.episodes), animate=not args.no_animation)
     return 0
 
 
@@ -124,7 +134,10 @@ def _export(args) -> int:
 
     from corl_inspect.evaluation.export import export_run
 
-    export_run(Path(args.run_dir), checkpoint=args.checkpoint)
+    from corl_inspect.grid import expand_runs
+
+    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+        export_run(run_dir, checkpoint=args.checkpoint)
     return 0
 
 
@@ -152,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
                                       "require Ray's token (docs/security.md)")
     tr.add_argument("--insecure-cluster", action="store_true",
                     help="connect to a cluster that does not require a token (anyone who reaches it runs code on it)")
+    tr.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2",
+                    help="train every combination of these values (repeatable; added to the file's grid:), each "
+                         "for every seed, into RUN/<experiment>/<variant>/seed_<s>")
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
     tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
     tr.set_defaults(run=_train)

@@ -46,22 +46,27 @@ def parse_grid_option(text: str) -> tuple[str, list[Any]]:
             current += char
     parts.append(current)
     try:
-        return key.strip(), [yaml.safe_load(p) for p in parts]
+        return key.strip(), [_number(yaml.safe_load(p)) for p in parts]
     except yaml.YAMLError as exc:
         raise ExperimentError(f"a grid value is not YAML: {exc}", key="--grid", given=text) from None
 
 
-def grid_of(data: Mapping[str, Any], options: Sequence[str] = ()) -> dict[str, list[Any]]:
+def _number(value: Any) -> Any:
+    """YAML 1.1 reads 1e-4 as text; a grid value that reads as a number is one."""
+    if isinstance(value, str) and re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+", value.strip()):
+        return float(value)
+    return value
+
+
+def grid_of(experiment: Experiment, options: Sequence[str] = ()) -> dict[str, list[Any]]:
     """The grid: the file's `grid:` mapping, then each `--grid` option (which replaces a key's values)."""
-    grid = data.get(GRID_KEY) or {}
-    if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
-        raise ExperimentError("grid must map each setting to a non-empty list of values", key=GRID_KEY,
-                              given=grid, allowed="e.g. grid: {algorithm.lr: [1.0e-4, 3.0e-4]}")
-    grid = {str(k): list(v) for k, v in grid.items()}
+    grid = {str(k): list(v) for k, v in (experiment.data.get(GRID_KEY) or {}).items()}
     for option in options:
         key, values = parse_grid_option(option)
         grid[key] = values
     for key, values in grid.items():
+        if not values:
+            raise ExperimentError("a grid key needs at least one value", key=f"{GRID_KEY}.{key}", given=values)
         if len({json.dumps(v, sort_keys=True) for v in values}) < len(values):
             raise ExperimentError("a grid key lists a value twice", key=f"{GRID_KEY}.{key}", given=values)
     return grid
@@ -77,23 +82,52 @@ def variant_name(assignment: Sequence[tuple[str, Any]]) -> str:
     return re.sub(r"[^A-Za-z0-9._=+\-,]", "_", ",".join(pairs))
 
 
-def variants(paths, overrides: Sequence[str], grid: Mapping[str, list[Any]]) -> list[Variant]:
-    """Every combination of the grid, each loaded and checked as an experiment (the same errors
-    as `--set`, naming the grid key); the grid itself is not part of any variant."""
+def variants(experiment: Experiment, grid: Mapping[str, list[Any]]) -> list[Variant]:
+    """Every combination of the grid, each loaded and checked as an experiment with those values
+    set (the same errors as `--set`, said for the variant); the grid is not part of a variant."""
+    base = {k: v for k, v in experiment.to_plain().items() if k != GRID_KEY}
     keys = list(grid)
     found: list[Variant] = []
     for values in itertools.product(*(grid[k] for k in keys)):
         assignment = list(zip(keys, values))
+        name = variant_name(assignment)
         extra = tuple(f"{k}={json.dumps(v)}" for k, v in assignment)
         try:
-            experiment = load_experiment(paths, [*overrides, f"{GRID_KEY}=null", *extra])
+            loaded = load_experiment(base, extra, experiment.origins)
         except ExperimentError as exc:
-            raise ExperimentError(f"grid variant {variant_name(assignment)}: {exc.problem}", file=exc.file,
-                                  key=exc.key, given=exc.given if hasattr(exc, "given") else None,
+            raise ExperimentError(f"grid variant {name}: {exc.problem}", file=exc.file, key=exc.key, given=exc.given,
                                   allowed=exc.allowed) from None
-        found.append(Variant(variant_name(assignment), extra, experiment))
+        found.append(Variant(name, extra, loaded))
     names = [v.name for v in found]
     if len(set(names)) < len(names):
         raise ExperimentError("two grid variants get the same folder name", key=GRID_KEY, given=names,
                               allowed="grid keys whose last parts differ")
     return found
+
+
+def write_grid_file(folder, grid: Mapping[str, list[Any]], found: Sequence[Variant]) -> None:
+    """grid.json at the top of the grid's run folder: the keys, and each variant's overrides."""
+    from corl_inspect.run_folder import write_text
+
+    write_text(folder / GRID_FILE, json.dumps({"grid": dict(grid), "variants": [
+        {"name": v.name, "overrides": list(v.overrides)} for v in found]}, indent=1))
+
+
+def expand_runs(folders) -> list:
+    """Run folders, each grid's replaced by its variant folders (in grid.json's order)."""
+    from pathlib import Path
+
+    out = []
+    for folder in folders:
+        out += variant_folders(folder) or [Path(folder)]
+    return out
+
+
+def variant_folders(folder) -> list | None:
+    """The variant folders of a grid's run folder (from its grid.json), or None for a plain run."""
+    from pathlib import Path
+
+    path = Path(folder) / GRID_FILE
+    if not path.is_file():
+        return None
+    return [Path(folder) / v["name"] for v in json.loads(path.read_text())["variants"]]

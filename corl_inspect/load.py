@@ -13,12 +13,14 @@ from typing import Sequence
 from corl_inspect.assembly import assemble
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment, Source, read_experiment
+from corl_inspect.yaml_loader import Origins
 from corl_inspect.pipeline import Pipeline
 
 
-def load_experiment(paths: Source, overrides: Sequence[str] = ()) -> Experiment:
-    """Load one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides."""
-    experiment = read_experiment(paths, overrides)
+def load_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origins | None = None) -> Experiment:
+    """Load one experiment file (or several, later ones overriding) plus `KEY=VALUE` overrides;
+    `paths` may be resolved content, with the `origins` of its keys."""
+    experiment = read_experiment(paths, overrides, origins)
     pipeline = assemble(experiment, num_envs=1)
     if experiment.training is not None:
         _check_training(experiment, pipeline)

@@ -96,5 +96,7 @@ class ExperimentSpec(Strict):
     env: EnvSpec
     metrics: dict[str, MetricSpec] = Field(default_factory=dict, description="per-episode metrics, logged by name")
     report: ReportSpec = Field(default_factory=ReportSpec)
+    grid: dict[str, list[Any]] = Field(default_factory=dict, description="KEY (as --set takes it) -> values: "
+                                       "every combination is a variant, trained for every seed")
     algorithm: AlgorithmSpec | None = None
     training: TrainingSpec | None = None

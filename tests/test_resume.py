@@ -320,13 +320,13 @@ def test_the_live_table_redraws_in_place_on_a_terminal():
 
     experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]"])
     terminal = _Terminal()
-    view = LiveView(experiment, [0, 1], printer=print, stream=terminal, redraw_s=0.0)
-    view.result(0, {"env_steps": 240, "env_steps_per_s": 120.0, "curriculum/delta_v_weight": 0.008,
+    view = LiveView(experiment, [("", 0), ("", 1)], printer=print, stream=terminal, redraw_s=0.0)
+    view.result(("", 0), {"env_steps": 240, "env_steps_per_s": 120.0, "curriculum/delta_v_weight": 0.008,
                     "eval/inspected_fraction": 0.5, "eval/delta_v": 3.0, "eval/return": 1.0})
     first = terminal.text
     assert "\x1b[" not in first and "pending" in first and "0:02" in first  # (480 - 240) / 120 s to go
-    view.result(0, {"env_steps": 480, "env_steps_per_s": 120.0})
+    view.result(("", 0), {"env_steps": 480, "env_steps_per_s": 120.0})
     assert terminal.text[len(first):].startswith("\x1b[3F\x1b[J")  # up over the 3 lines drawn, cleared
     plain = []
-    LiveView(experiment, [0, 1], printer=plain.append, every_s=3600).result(1, {"env_steps": 240})
+    LiveView(experiment, [("", 0), ("", 1)], printer=plain.append, every_s=3600).result(("", 1), {"env_steps": 240})
     assert plain and "\x1b[" not in "".join(plain)  # not a terminal: plain lines, at most every every_s

@@ -17,6 +17,7 @@ from typing import Callable
 import yaml
 
 from corl_inspect.errors import ExperimentError
+from corl_inspect.grid import expand_runs
 from corl_inspect.evaluation.curves import Curve, curve, progress_of
 from corl_inspect.evaluation.plots import plot_compared
 from corl_inspect.run_folder import PROGRESS_SOURCES, RunFolder
@@ -96,7 +97,7 @@ def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels
 
 def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None, reps: int = 1000,
                  printer: Callable[[str], None] = print) -> Path:
-    run_dirs = [Path(d) for d in run_dirs]
+    run_dirs = expand_runs([Path(d) for d in run_dirs])  # a grid: one row per variant
     names_seen = [d.name for d in run_dirs]
     if len(set(names_seen)) != len(names_seen):
         raise ExperimentError("two runs share a folder name; the table could not tell them apart",

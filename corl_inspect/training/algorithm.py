@@ -30,6 +30,16 @@ CONTINUE_FROM = "continue_from"  # env_config key: {seed: checkpoint folder} of 
 
 
 class ExperimentPPO(PPO):
+    def __init__(self, config=None, **kwargs) -> None:
+        # a grid's trials carry different experiments: the PPO settings come from the one this trial
+        # carries (the same as the sweep's outside a grid), so that algorithm.* keys vary too
+        if isinstance(config, dict) and config.get("env_config", {}).get("variant"):
+            from corl_inspect.training.ppo_config import ppo_config
+
+            variant = ppo_config(rllib_env.experiment_of(config["env_config"]), seed=config.get("seed", 0))
+            config = variant.environment(env_config=config["env_config"])
+        super().__init__(config=config, **kwargs)
+
     def setup(self, config) -> None:
         torch.set_num_threads(1)  # with in-process sampling, torch's threads fight the env for cores
         rllib_env.register()

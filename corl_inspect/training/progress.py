@@ -14,7 +14,7 @@ from typing import Any
 from ray import tune
 
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import (PROGRESS_HEAD, SeedFolder, progress_columns, read_trainer_state,
+from corl_inspect.run_folder import (PROGRESS_HEAD, SeedFolder, progress_columns, read_trainer_state, seed_dir_name,
                                      write_checkpoint_mark)
 from corl_inspect.run_info import run_info
 from corl_inspect.training.status import LiveView
@@ -54,9 +54,36 @@ def seed_of(trial) -> int:
     return int(trial.config["seed"])
 
 
+def variant_of(trial) -> str:
+    """The trial's grid variant ("" outside a grid)."""
+    return str(trial.config.get("env_config", {}).get("variant", ""))
+
+
+def key_of(trial) -> tuple[str, int]:
+    return variant_of(trial), seed_of(trial)
+
+
+def trial_dir_name(trial) -> str:
+    """Tune's name for the trial's folder: `seed_<s>`; in a grid `<variant>@seed_<s>`, a link to
+    `<variant>/seed_<s>` (`link_variant_folders`), since Tune's folder names are flat."""
+    variant = variant_of(trial)
+    return f"{variant}@{seed_dir_name(seed_of(trial))}" if variant else seed_dir_name(seed_of(trial))
+
+
+def link_variant_folders(folder: Path, variants: list[str], seeds: list[int]) -> None:
+    """Make each grid trial's folder `<variant>/seed_<s>` and Tune's flat name for it a relative link."""
+    for variant in variants:
+        for seed in seeds:
+            real = folder / variant / seed_dir_name(seed)
+            real.mkdir(parents=True, exist_ok=True)
+            link = folder / f"{variant}@{seed_dir_name(seed)}"
+            if not link.is_symlink():
+                link.symlink_to(Path(variant) / seed_dir_name(seed), target_is_directory=True)
+
+
 def seed_folder_of(trial) -> SeedFolder:
     """The trial's seed folder in the run's storage (a local folder: the `--output` given)."""
-    return SeedFolder(seed_of(trial), Path(trial.path))
+    return SeedFolder(seed_of(trial), Path(trial.path).resolve())  # in a grid, through Tune's link
 
 
 class RunRecorder(tune.Callback):
@@ -68,7 +95,7 @@ class RunRecorder(tune.Callback):
         self.log_file = log_file
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
         self._started: set[str] = set()  # trials whose start was recorded this session
-        self.retries: dict[int, int] = {}  # seed -> restarts after its process died, this session
+        self.retries: dict[tuple[str, int], int] = {}  # (variant, seed) -> restarts after its process died
         self._boards: dict[str, Any] = {}  # trial id -> its TensorBoard writer
 
     def __getstate__(self) -> dict:  # Tune pickles its callbacks with the run: not open files
@@ -78,8 +105,15 @@ class RunRecorder(tune.Callback):
         if trial.trial_id in self._started:  # a retry: on_trial_recover recorded it
             return
         self._started.add(trial.trial_id)
-        seed_folder_of(trial).write_start(self.experiment, run_info({"experiment": self.experiment.name,
-                                                                      "seed": seed_of(trial)}))
+        seed_folder_of(trial).write_start(self._experiment(trial), run_info({
+            "experiment": self.experiment.name, "seed": seed_of(trial), **({"variant": variant_of(trial)}
+                                                                          if variant_of(trial) else {})}))
+
+    def _experiment(self, trial) -> Experiment:
+        """The experiment the trial trains: its grid variant's, else the sweep's."""
+        from corl_inspect.training.rllib_env import experiment_of
+
+        return experiment_of(trial.config["env_config"]) if variant_of(trial) else self.experiment
 
     def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
         folder = seed_folder_of(trial)
@@ -92,7 +126,7 @@ class RunRecorder(tune.Callback):
         folder.append_progress(self.names, line)
         self._board(trial, line)
         self._log(self._line(trial, line))
-        self.view.result(seed_of(trial), line)
+        self.view.result(key_of(trial), line)
 
     def _board(self, trial, line: dict[str, Any]) -> None:
         """The row's numbers as TensorBoard scalars, tagged by their progress.csv names
@@ -130,7 +164,7 @@ class RunRecorder(tune.Callback):
         self.view.event(text)
 
     def _line(self, trial, line: dict[str, Any]) -> str:
-        parts = [f"{self.experiment.name} seed {seed_of(trial)}", f"it {line['iteration']:4d}",
+        parts = [f"{self.label(trial)}", f"it {line['iteration']:4d}",
                  f"{int(line['env_steps'] or 0):>10,} steps", f"{line['env_steps_per_s'] or 0:>7,.0f} steps/s"]
         for key in self.names[len(PROGRESS_HEAD):]:
             if key.startswith(("curriculum/", "train/")) and not key.startswith("train/rate_") and line[key] != "":
@@ -148,26 +182,31 @@ class RunRecorder(tune.Callback):
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
         seed_folder_of(trial).prune_checkpoints(self.keep, safe_age_s=0.0)
         self._close_board(trial)
-        self.view.set(seed_of(trial), "finished")
-        self.print(f"{self.experiment.name} seed {seed_of(trial)}: finished, in {trial.path}")
+        self.view.set(key_of(trial), "finished")
+        self.print(f"{self.label(trial)}: finished, in {trial.path}")
 
     def on_trial_recover(self, iteration, trials, trial, **info) -> None:
         """The trial's process died and Tune restarts it from its last checkpoint: its progress
         rows after that checkpoint are retrained, so the next result trims them again."""
-        seed = seed_of(trial)
-        self.retries[seed] = self.retries.get(seed, 0) + 1
-        self.view.set(seed, "retrying", self.retries[seed])
+        seed, key = seed_of(trial), key_of(trial)
+        self.retries[key] = self.retries.get(key, 0) + 1
+        self.view.set(key, "retrying", self.retries[key])
         self._fresh.discard(trial.trial_id)
         cause = _last_line(trial.error_file)
-        seed_folder_of(trial).record_restart({"retry": self.retries[seed], "cause": cause,
+        seed_folder_of(trial).record_restart({"retry": self.retries[key], "cause": cause,
                                               "from_checkpoint": trial.checkpoint.path if trial.checkpoint else None})
         resumed_from = trial.config.get("env_config", {}).get("continue_from", {}).get(str(seed))
         start = (Path(trial.checkpoint.path).name if trial.checkpoint else
                  Path(resumed_from).name if resumed_from else "the start")
-        self.print(f"{self.experiment.name} seed {seed}: its process died ({cause}); retry "
-                   f"{self.retries[seed]} of {self.experiment.training.max_failures}, from {start}")
+        self.print(f"{self.label(trial)}: its process died ({cause}); retry "
+                   f"{self.retries[key]} of {self.experiment.training.max_failures}, from {start}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self._close_board(trial)
-        self.view.set(seed_of(trial), "FAILED")
-        self.print(f"{self.experiment.name} seed {seed_of(trial)}: FAILED, see {trial.path}")
+        self.view.set(key_of(trial), "FAILED")
+        self.print(f"{self.label(trial)}: FAILED, see {trial.path}")
+
+    def label(self, trial) -> str:
+        """`smoke seed 0`, or `smoke lr=1e-4 seed 0` in a grid."""
+        variant = variant_of(trial)
+        return f"{self.experiment.name}{' ' + variant if variant else ''} seed {seed_of(trial)}"

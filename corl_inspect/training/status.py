@@ -22,6 +22,7 @@ STALE_S = 300.0  # a seed whose progress.csv has not changed for this long is no
 class SeedStatus:
     seed: int
     budget: int
+    variant: str = ""  # its grid variant ("" outside a grid)
     env_steps: int = 0
     steps_per_s: float = 0.0
     curricula: dict[str, float] = field(default_factory=dict)
@@ -56,12 +57,13 @@ def from_row(status: SeedStatus, row: dict[str, str], experiment: Experiment, co
 
 def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str]) -> list[str]:
     """The table as aligned text lines (header first)."""
-    head = ["seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
+    grid = any(r.variant for r in rows)
+    head = [*(["variant"] if grid else []), "seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
             *(f"eval {experiment.measure(c).label}" for c in columns), "status", "retries"]
     body = []
-    for r in sorted(rows, key=lambda r: r.seed):
+    for r in sorted(rows, key=lambda r: (r.variant, r.seed)):
         eta = r.eta_s
-        body.append([str(r.seed), f"{r.env_steps:,}", f"{100.0 * r.env_steps / r.budget:.0f} %",
+        body.append([*([r.variant] if grid else []), str(r.seed), f"{r.env_steps:,}", f"{100.0 * r.env_steps / r.budget:.0f} %",
                      f"{r.steps_per_s:,.0f}", "" if eta is None else _duration(eta),
                      *(f"{r.curricula[c]:.4g}" if c in r.curricula else "" for c in experiment.curricula),
                      *(f"{r.evaluation[c]:.4g}" if c in r.evaluation else "" for c in columns),
@@ -84,9 +86,10 @@ def status_from_folder(run_dir: Path, now: float | None = None) -> tuple[Experim
     columns = status_columns(experiment)
     now = time.time() if now is None else now
     rows = []
+    variant = run.path.name if (run.path.parent / "grid.json").is_file() else ""
     for s in seeds:
         budget = int(yaml.safe_load(s.experiment_file.read_text())["training"]["timesteps"])
-        row = SeedStatus(s.seed, budget, retries=sum("retry" in r for r in s.restarts()))
+        row = SeedStatus(s.seed, budget, variant=variant, retries=sum("retry" in r for r in s.restarts()))
         progress = s.progress()
         if progress:
             from_row(row, progress[-1], experiment, columns)
@@ -118,11 +121,11 @@ class LiveView:
     event lines (retries, finishes) print above it. Elsewhere (CI, nohup, a printer given) the
     table is printed as plain lines every `every_s` seconds and at the end."""
 
-    def __init__(self, experiment: Experiment, seeds: list[int], printer: Callable[[str], None] = print,
+    def __init__(self, experiment: Experiment, keys: list[tuple[str, int]], printer: Callable[[str], None] = print,
                  stream: TextIO | None = None, every_s: float = 60.0, redraw_s: float = 0.5) -> None:
         self.experiment, self.columns = experiment, status_columns(experiment)
         budget = experiment.training.timesteps
-        self.rows = {s: SeedStatus(s, budget) for s in seeds}
+        self.rows = {(v, s): SeedStatus(s, budget, variant=v) for v, s in keys}  # (variant, seed) -> row
         self.print = printer
         self.stream = stream if stream is not None else sys.stdout
         self.tty = printer is print and self.stream.isatty()
@@ -136,19 +139,19 @@ class LiveView:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state, stream=sys.stdout)
 
-    def result(self, seed: int, row: dict) -> None:
-        status = self.rows[seed]
+    def result(self, key: tuple[str, int], row: dict) -> None:
+        status = self.rows[key]
         from_row(status, {k: "" if v is None else str(v) for k, v in row.items()}, self.experiment, self.columns)
         status.status = "running"
         self.refresh()
 
-    def begin(self, seed: int, env_steps: int, status: str) -> None:
-        self.rows[seed].env_steps, self.rows[seed].status = env_steps, status
+    def begin(self, key: tuple[str, int], env_steps: int, status: str) -> None:
+        self.rows[key].env_steps, self.rows[key].status = env_steps, status
 
-    def set(self, seed: int, status: str, retries: int | None = None) -> None:
-        self.rows[seed].status = status
+    def set(self, key: tuple[str, int], status: str, retries: int | None = None) -> None:
+        self.rows[key].status = status
         if retries is not None:
-            self.rows[seed].retries = retries
+            self.rows[key].retries = retries
 
     def event(self, line: str) -> None:
         """A line that stays: printed above the table on a terminal."""

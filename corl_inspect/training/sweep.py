@@ -11,12 +11,14 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint, seed_dir_name
-from corl_inspect.training.progress import RunRecorder, seed_of
+from corl_inspect.grid import grid_of, write_grid_file
+from corl_inspect.grid import variants as grid_variants
+from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
 from corl_inspect.training.resume import SeedStart, plan_resume
 from corl_inspect.training.status import LiveView
 
@@ -33,6 +35,7 @@ class SeedResult:
     env_steps: int
     error: str | None
     retries: int = 0  # restarts after the trial's process died
+    variant: str = ""  # its grid variant
 
 
 def trial_cpus(experiment: Experiment) -> int:
@@ -65,16 +68,24 @@ def _init_ray(address: str | None, quiet: bool, insecure_cluster: bool = False,
 
 def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
           printer: Callable[[str], None] = print, quiet: bool = True,
-          insecure_cluster: bool = False) -> list[SeedResult]:
+          insecure_cluster: bool = False, grid_options: Sequence[str] = ()) -> list[SeedResult]:
+    """Train every seed (of every grid variant) as one Tune run; see the module's docstring."""
     from ray import tune
 
     from corl_inspect.training.algorithm import CONTINUE_FROM, ExperimentPPO
-    from corl_inspect.training.ppo_config import ppo_config
+    from corl_inspect.training.ppo_config import env_config, ppo_config
 
     if experiment.training is None or experiment.algorithm is None:
         raise ExperimentError("training needs the algorithm: and training: sections", key="training")
     training = experiment.training
     config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
+    grid = grid_of(experiment, grid_options)
+    variants = grid_variants(experiment, grid) if grid else []
+    for variant in variants:
+        ppo_config(variant.experiment)  # and each variant's
+    if variants and resume:
+        raise ExperimentError("resuming a grid is not supported yet", key="--resume",
+                              allowed="a run without grid: (or train the grid into a new --output)")
     folder = RunFolder.of(output, experiment.name).path
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
@@ -113,12 +124,23 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
         printer(LoadPlan(RunFolder(folder), resumed).describe(whole=True))
 
     continue_from = {str(s.seed): str(s.checkpoint) for s in to_train if s.checkpoint is not None}
-    config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
-    param_space = config.debugging(seed=tune.grid_search([s.seed for s in to_train]))
+    seeds = tune.grid_search([s.seed for s in to_train])
+    if variants:  # each trial carries its variant's experiment; ExperimentPPO builds its settings from it
+        param_space = {**config.to_dict(), "seed": seeds, "env_config": tune.grid_search([
+            {**env_config(v.experiment), "variant": v.name, CONTINUE_FROM: {}} for v in variants])}
+    else:
+        config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
+        param_space = config.debugging(seed=seeds)
     folder.mkdir(parents=True, exist_ok=True)
-    view = LiveView(experiment, [s.seed for s in starts], printer)
-    for start in starts:  # where each begins (the seeds already at the budget: finished)
-        view.begin(start.seed, start.env_steps, "finished" if start.done else "pending")
+    if variants:
+        write_grid_file(folder, grid, variants)
+        link_variant_folders(folder, [v.name for v in variants], [s.seed for s in to_train])
+        printer(f"grid: {len(variants)} variant(s) x {len(to_train)} seed(s) = {len(variants) * len(to_train)} "
+                f"trials: {', '.join(v.name for v in variants)}")
+    keys = [(v.name, s.seed) for v in variants for s in starts] if variants else [("", s.seed) for s in starts]
+    view = LiveView(experiment, keys, printer)
+    for start in starts if not variants else ():  # where each begins (the seeds already at the budget: finished)
+        view.begin(("", start.seed), start.env_steps, "finished" if start.done else "pending")
     recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
     from ray.tune.logger import JsonLoggerCallback
 
@@ -140,8 +162,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     # a resumed sweep is a new Tune experiment in the same folder: its trials start from the
     # checkpoints chosen above (Tune's own restore would start from its last snapshot instead)
     tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
-                       tune_config=tune.TuneConfig(trial_dirname_creator=lambda t: seed_dir_name(seed_of(t)),
-                                                   trial_name_creator=lambda t: seed_dir_name(seed_of(t))))
+                       tune_config=tune.TuneConfig(trial_dirname_creator=trial_dir_name, trial_name_creator=trial_dir_name))
     grid = tuner.fit()
     view.close()
     results = [_seed_result(r, recorder.retries) for r in grid] + skipped
@@ -155,26 +176,28 @@ def _finished_result(folder: Path, start: SeedStart) -> SeedResult:
                       iterations=start.iteration, env_steps=start.env_steps, error=None)
 
 
-def _seed_result(result, retries: dict[int, int]) -> SeedResult:
+def _seed_result(result, retries: dict[tuple[str, int], int]) -> SeedResult:
     metrics = result.metrics or {}
-    folder = Path(result.path)
+    folder = Path(result.path).resolve()  # in a grid, through Tune's link: <variant>/seed_<s>
     error = None
     if result.error is not None:
         text = str(result.error).strip().splitlines()
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
     seed = int(result.config["seed"])
+    variant = str(result.config.get("env_config", {}).get("variant", ""))
     return SeedResult(seed=seed, status="ERROR" if result.error else "TERMINATED",
                       folder=folder, iterations=int(metrics.get("training_iteration", 0)),
-                      env_steps=int(metrics.get("env_steps_total", 0)), error=error, retries=retries.get(seed, 0))
+                      env_steps=int(metrics.get("env_steps_total", 0)), error=error,
+                      retries=retries.get((variant, seed), 0), variant=variant)
 
 
 def summary(experiment: Experiment, results: list[SeedResult], seconds: float, folder: Path) -> str:
     lines = [f"{experiment.name}: {sum(r.status != 'ERROR' for r in results)} of {len(results)} seed(s) finished "
              f"in {seconds:,.0f} s; run folder {folder}"]
-    for r in sorted(results, key=lambda r: r.seed):
+    for r in sorted(results, key=lambda r: (r.variant, r.seed)):
         state = "ok" if r.status != "ERROR" else f"FAILED: {r.error}"
         if r.retries:
             state += f" (retried {r.retries} time{'s' if r.retries > 1 else ''} after its process died)"
-        lines.append(f"  seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
+        lines.append(f"  {r.variant + ' ' if r.variant else ''}seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
                      f"{r.folder / PROGRESS_FILE}")
     return "\n".join(lines)
