@@ -45,9 +45,10 @@ class Measure:
 
     label: str
     scale: float = 1.0
+    better: str | None = None  # "higher", "lower", or None: which way compare marks the best
 
 
-EPISODE_TOTALS = {"return": Measure("total reward"), "length": Measure("episode length [steps]")}  # beside the metrics
+EPISODE_TOTALS = {"return": Measure("total reward", better="higher"), "length": Measure("episode length [steps]")}  # beside the metrics
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ class Experiment:
         """Label and scale of an episode column (a metric's own, or the defaults of return and length)."""
         if name in self.metrics:
             spec = self.metrics[name]
-            return Measure(spec.label or name, spec.scale)
+            return Measure(spec.label or name, spec.scale, spec.better)
         return EPISODE_TOTALS.get(name, Measure(name))
 
     @property

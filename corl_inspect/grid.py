@@ -106,11 +106,19 @@ def variants(experiment: Experiment, grid: Mapping[str, list[Any]]) -> list[Vari
 
 
 def write_grid_file(folder, grid: Mapping[str, list[Any]], found: Sequence[Variant]) -> None:
-    """grid.json at the top of the grid's run folder: the keys, and each variant's overrides."""
+    """grid.json at the top of the grid's run folder: the keys, and each variant's overrides; a
+    resumed grid keeps the variants trained before (values are added, never forgotten)."""
     from corl_inspect.run_folder import write_text
 
-    write_text(folder / GRID_FILE, json.dumps({"grid": dict(grid), "variants": [
-        {"name": v.name, "overrides": list(v.overrides)} for v in found]}, indent=1))
+    path = folder / GRID_FILE
+    before = json.loads(path.read_text()) if path.is_file() else {"grid": {}, "variants": []}
+    keys = {k: list(v) for k, v in before["grid"].items()}
+    for key, values in grid.items():
+        keys[key] = keys.get(key, []) + [v for v in values if v not in keys.get(key, [])]
+    listed = [{"name": v.name, "overrides": list(v.overrides)} for v in found]
+    names = {v["name"] for v in listed}
+    write_text(path, json.dumps({"grid": keys, "variants": [v for v in before["variants"] if v["name"] not in names]
+                                 + listed}, indent=1))
 
 
 def expand_runs(folders) -> list:

@@ -66,6 +66,8 @@ class MetricSpec(Strict):
     reduce: Literal["last", "sum", "mean", "max", "min"]
     label: str | None = Field(None, description="name in tables and figures, with its unit")
     scale: float = Field(1.0, description="factor for tables and figures (e.g. 100 for a fraction in %)")
+    better: Literal["higher", "lower"] | None = Field(None, description="which way is better: compare marks the "
+                                                      "best run per column (unset: none marked)")
 
 
 class EpisodeFigureSpec(Strict):

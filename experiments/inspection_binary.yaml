@@ -59,10 +59,10 @@ env:
     time: sim.time
 
 metrics:   # per-episode metrics, logged by name in rollouts, training and evaluation
-  inspected_fraction: {info: inspected_fraction, reduce: last, label: "inspected [%]", scale: 100}
-  points_inspected: {info: points_inspected, reduce: last, label: "points inspected"}
-  delta_v: {info: delta_v, reduce: sum, label: "delta-V [m/s]"}          # total of the episode
-  duration: {info: time, reduce: last, label: "episode length [s]"}
+  inspected_fraction: {info: inspected_fraction, reduce: last, label: "inspected [%]", scale: 100, better: higher}
+  points_inspected: {info: points_inspected, reduce: last, label: "points inspected", better: higher}
+  delta_v: {info: delta_v, reduce: sum, label: "delta-V [m/s]", better: lower}   # total of the episode
+  duration: {info: time, reduce: last, label: "episode length [s]", better: lower}
 
 report:
   status: [inspected_fraction, delta_v]   # the last in-training evaluation, in the sweep's status table

@@ -93,3 +93,37 @@ def test_a_2x2_grid_of_2_seeds_is_one_run_of_8_trials(ray_session, tmp_path):
     text = compare_runs([run], tmp_path / "compare", reps=100, printer=lambda _: None).read_text()
     rows = [line for line in text.splitlines() if line.startswith("| weight=")]
     assert [row.split(" | ")[0].strip("| ") for row in rows] == names
+    head = next(line for line in text.splitlines() if line.startswith("| run |")).strip("| ").split(" | ")
+    cells = [row.strip("| ").split(" | ") for row in rows]
+    for column in ("delta-V [m/s]", "total reward"):  # better: lower, and the return's higher
+        i = head.index(column)
+        marked = [c[i] for c in cells if c[i].startswith("**")]
+        values = [float(c[i].strip("*").split(" [")[0]) for c in cells]
+        assert len(marked) >= 1
+        best = min(values) if column == "delta-V [m/s]" else max(values)
+        assert all(float(m.strip("*").split(" [")[0]) == best for m in marked)
+
+
+def test_a_grid_resumes_extends_and_adds_values(ray_session, tmp_path):
+    """Resumed to a larger budget with one more value on a grid key: the trained variants go on
+    from their checkpoints, the new value's variant trains from the start, grid.json keeps all."""
+    from corl_inspect.training.sweep import train
+
+    experiment = load_experiment(SMOKE, ["training.seeds=[0]"])
+    train(experiment, tmp_path, printer=lambda _: None, grid_options=["env.rewards.delta_v.weight=0.01,0.02"])
+    lines = []
+    results = train(load_experiment(SMOKE, ["training.seeds=[0]", "training.timesteps=960"]), tmp_path,
+                    resume=True, printer=lines.append, grid_options=["env.rewards.delta_v.weight=0.01,0.02,0.03"])
+    said = "\n".join(lines)
+    assert len(results) == 3 and all(r.status == "TERMINATED" for r in results)
+    assert "weight=0.01 seed 0: continues from checkpoint_000001 (iteration 2" in said
+    assert "weight=0.03 seed 0: new in this run folder" in said
+    run = tmp_path / "smoke"
+    for name in ("weight=0.01", "weight=0.02", "weight=0.03"):
+        progress = read_csv(run / name / "seed_0" / "progress.csv")
+        assert [int(r["iteration"]) for r in progress] == [1, 2, 3, 4], name
+    grid = json.loads((run / "grid.json").read_text())
+    assert [v["name"] for v in grid["variants"]] == ["weight=0.01", "weight=0.02", "weight=0.03"]
+    with pytest.raises(ExperimentError, match="resumed with its grid"):
+        train(load_experiment(SMOKE, ["training.seeds=[0]", "training.timesteps=960"]), tmp_path, resume=True,
+              printer=lambda _: None)

@@ -75,7 +75,14 @@ def _span(steps: list[int]) -> str:
     return f"{low:,}" if low == high else f"{low:,}-{high:,}"
 
 
-def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels: dict[str, str]) -> list[str]:
+def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels: dict[str, str],
+          better: dict[str, str | None] | None = None) -> list[str]:
+    """The comparison table; in each column whose metric says which way is `better`, the best
+    run's IQM in bold (the reference rows are not ranked)."""
+    better = better or {}
+    iqms = {n: [r["summary"]["metrics"][n]["iqm"] for r in rows if r["summary"] and n in r["summary"]["metrics"]]
+            for n in names}
+    best = {n: (max if better.get(n) == "higher" else min)(iqms[n]) for n in names if better.get(n) and len(iqms[n]) > 1}
     outcomes = sorted({o for r in rows if r["summary"] for o in r["summary"]["outcome_rates"]})
     head = ["run", *(labels[n] for n in names), *outcomes, "seeds", "env steps per seed"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -89,7 +96,8 @@ def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels
             cells = ["not evaluated"] + [""] * (len(names) + len(outcomes) - 1)
         else:
             m = s["metrics"]
-            cells = [_cell([m[n]["iqm"], *m[n]["ci95"]]) if n in m else "" for n in names]
+            cells = [("**{}**" if n in best and m[n]["iqm"] == best[n] else "{}").format(
+                _cell([m[n]["iqm"], *m[n]["ci95"]])) if n in m else "" for n in names]
             cells += [f"{100 * s['outcome_rates'].get(o, 0.0):.1f} %" for o in outcomes]
         lines.append("| " + " | ".join([r["name"], *cells, str(r["seeds"]), _span(r["steps"])]) + " |")
     return lines
@@ -112,7 +120,9 @@ def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None,
     lines = [f"# Comparison: {', '.join(names_seen)}", "",
              "Final evaluation of each run (`corl-inspect evaluate`): IQM over seeds and episodes "
              "[95 % stratified-bootstrap CI]; outcome rates over all episodes.", "",
-             *table(rows, ref, names, {n: m.label for n, m in measures.items()})]
+             *table(rows, ref, names, {n: m.label for n, m in measures.items()},
+                    {n: m.better for n, m in measures.items()}),
+             "", "Bold: the best run in a column whose metric says which way is better (`metrics.<name>.better`)."]
     notes = [f"- {name}: {row[NOTE]}" for name, row in ref.items() if NOTE in row]
     if notes:
         lines += ["", *notes]

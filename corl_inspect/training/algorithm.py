@@ -36,7 +36,8 @@ class ExperimentPPO(PPO):
         if isinstance(config, dict) and config.get("env_config", {}).get("variant"):
             from corl_inspect.training.ppo_config import ppo_config
 
-            variant = ppo_config(rllib_env.experiment_of(config["env_config"]), seed=config.get("seed", 0))
+            variant = ppo_config(rllib_env.experiment_of(config["env_config"]),
+                                 seed=int(config["env_config"].get("seed", config.get("seed", 0))))
             config = variant.environment(env_config=config["env_config"])
         super().__init__(config=config, **kwargs)
 

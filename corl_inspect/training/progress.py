@@ -50,17 +50,23 @@ def _last_line(path) -> str:
     return lines[-1][:300] if lines else "no message"
 
 
+def config_key(config: dict) -> tuple[str, int]:
+    """(variant, seed) of a trial's configuration: a grid's trials carry both in env_config."""
+    env = config.get("env_config", {})
+    return str(env.get("variant", "")), int(env.get("seed", config.get("seed", 0)))
+
+
 def seed_of(trial) -> int:
-    return int(trial.config["seed"])
+    return config_key(trial.config)[1]
 
 
 def variant_of(trial) -> str:
     """The trial's grid variant ("" outside a grid)."""
-    return str(trial.config.get("env_config", {}).get("variant", ""))
+    return config_key(trial.config)[0]
 
 
 def key_of(trial) -> tuple[str, int]:
-    return variant_of(trial), seed_of(trial)
+    return config_key(trial.config)
 
 
 def trial_dir_name(trial) -> str:
@@ -70,15 +76,14 @@ def trial_dir_name(trial) -> str:
     return f"{variant}@{seed_dir_name(seed_of(trial))}" if variant else seed_dir_name(seed_of(trial))
 
 
-def link_variant_folders(folder: Path, variants: list[str], seeds: list[int]) -> None:
+def link_variant_folders(folder: Path, keys: list[tuple[str, int]]) -> None:
     """Make each grid trial's folder `<variant>/seed_<s>` and Tune's flat name for it a relative link."""
-    for variant in variants:
-        for seed in seeds:
-            real = folder / variant / seed_dir_name(seed)
-            real.mkdir(parents=True, exist_ok=True)
-            link = folder / f"{variant}@{seed_dir_name(seed)}"
-            if not link.is_symlink():
-                link.symlink_to(Path(variant) / seed_dir_name(seed), target_is_directory=True)
+    for variant, seed in keys:
+        real = folder / variant / seed_dir_name(seed)
+        real.mkdir(parents=True, exist_ok=True)
+        link = folder / f"{variant}@{seed_dir_name(seed)}"
+        if not link.is_symlink():
+            link.symlink_to(Path(variant) / seed_dir_name(seed), target_is_directory=True)
 
 
 def seed_folder_of(trial) -> SeedFolder:

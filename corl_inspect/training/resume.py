@@ -55,7 +55,7 @@ def trained_settings(experiment: Experiment) -> dict[str, Any]:
                 settings[f"{where}.{name}"] = value
     settings.update({f"env.info.{k}": v for k, v in experiment.info.items()})
     for name, metric in experiment.metrics.items():
-        for key, value in metric.model_dump(mode="json", exclude={"label", "scale"}).items():
+        for key, value in metric.model_dump(mode="json", exclude={"label", "scale", "better"}).items():
             settings[f"metrics.{name}.{key}"] = value
     for part in ("algorithm", "training"):
         spec = getattr(experiment, part)
@@ -128,7 +128,8 @@ def run_budget(output: Path, name: str) -> int | None:
     import yaml
 
     budgets = []
-    for path in RunFolder.of(output, name).path.glob("seed_*/experiment.yaml"):
+    folder = RunFolder.of(output, name).path
+    for path in [*folder.glob("seed_*/experiment.yaml"), *folder.glob("*/seed_*/experiment.yaml")]:  # grid too
         data = yaml.safe_load(path.read_text())
         if isinstance(data, dict) and isinstance((data.get("training") or {}).get("timesteps"), int):
             budgets.append(data["training"]["timesteps"])

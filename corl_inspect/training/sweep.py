@@ -16,9 +16,9 @@ from typing import Callable, Sequence
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint, seed_dir_name
-from corl_inspect.grid import grid_of, write_grid_file
+from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
-from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
+from corl_inspect.training.progress import RunRecorder, config_key, link_variant_folders, trial_dir_name
 from corl_inspect.training.resume import SeedStart, plan_resume
 from corl_inspect.training.status import LiveView
 
@@ -66,6 +66,34 @@ def _init_ray(address: str | None, quiet: bool, insecure_cluster: bool = False,
     logging.getLogger("ray.tune").setLevel(logging.ERROR)
 
 
+@dataclass(frozen=True)
+class Unit:
+    """One trial to plan: a seed of the run, or of one grid variant."""
+    variant: str  # "" outside a grid
+    experiment: Experiment  # the variant's (the sweep's outside a grid)
+    folder: Path  # the run folder its seed folder is in: RUN/<experiment>, or RUN/<experiment>/<variant>
+    start: SeedStart
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return self.variant, self.start.seed
+
+
+def _plan(experiment: Experiment, folder: Path, variants, resume: bool) -> list[Unit]:
+    """Every (variant, seed) and where it starts; a resume compares each variant's folder with it."""
+    if not variants:
+        starts = plan_resume(experiment, folder) if resume else [SeedStart(s, None) for s in experiment.training.seeds]
+        return [Unit("", experiment, folder, s) for s in starts]
+    units = []
+    for v in variants:
+        where = folder / v.name
+        fresh = not (resume and any(where.glob("seed_*/experiment.yaml")))  # a value added on resume: new
+        starts = ([SeedStart(s, None, new=resume) for s in v.experiment.training.seeds] if fresh
+                  else plan_resume(v.experiment, where))
+        units += [Unit(v.name, v.experiment, where, s) for s in starts]
+    return units
+
+
 def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
           printer: Callable[[str], None] = print, quiet: bool = True,
           insecure_cluster: bool = False, grid_options: Sequence[str] = ()) -> list[SeedResult]:
@@ -83,9 +111,6 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     variants = grid_variants(experiment, grid) if grid else []
     for variant in variants:
         ppo_config(variant.experiment)  # and each variant's
-    if variants and resume:
-        raise ExperimentError("resuming a grid is not supported yet", key="--resume",
-                              allowed="a run without grid: (or train the grid into a new --output)")
     folder = RunFolder.of(output, experiment.name).path
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
@@ -93,15 +118,24 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     if not resume and folder.exists() and any(folder.iterdir()):
         raise ExperimentError("the run folder exists already (use --resume to continue it, or another --output)",
                               given=str(folder))
-    # resumed: each seed's start, from the checkpoints on disk (the experiment compared first)
-    starts = plan_resume(experiment, folder) if resume else [SeedStart(s, None) for s in training.seeds]
+    if resume and bool(variants) != (folder / GRID_FILE).is_file():
+        raise ExperimentError("a grid run is resumed with its grid, a plain run without one", file=str(folder),
+                              key="grid", given=[v.name for v in variants] or None,
+                              allowed="the grid: (or --grid) the run was trained with, values may be added"
+                              if (folder / GRID_FILE).is_file() else "no grid")
+    # each (variant, seed): where it starts, from the checkpoints on disk (the experiment compared first)
+    units = _plan(experiment, folder, variants, resume)
     folder.parent.mkdir(parents=True, exist_ok=True)
-    to_train = [s for s in starts if not s.done]
-    skipped = [_finished_result(folder, s) for s in starts if s.done]
-    resumed = {s.seed: check_checkpoint(s.checkpoint) for s in to_train if s.checkpoint is not None}
+    to_train = [u for u in units if not u.start.done]
+    skipped = [_finished_result(u) for u in units if u.start.done]
+    resumed = [(u, check_checkpoint(u.start.checkpoint)) for u in to_train if u.start.checkpoint is not None]
+
+    def said(u: Unit) -> str:
+        return f"  {u.variant + ' ' if u.variant else ''}{u.start.line(training.timesteps)}"
+
     if not to_train:  # said without starting Ray
-        for start in starts:
-            printer(f"  {start.line(training.timesteps)}")
+        for u in units:
+            printer(said(u))
         printer(summary(experiment, skipped, 0.0, folder))
         return skipped
 
@@ -118,29 +152,32 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     printer(f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps, "
             f"{need} CPU(s) per seed, {cpus} CPU(s) in Ray ({'cluster ' + address if address else 'embedded'}): "
             f"up to {max(cpus // need, 1)} seed(s) at once; writing {folder}")
-    for start in starts if resume else ():
-        printer(f"  {start.line(training.timesteps)}")
-    if resumed:  # what a resume loads, checked before Ray started
-        printer(LoadPlan(RunFolder(folder), resumed).describe(whole=True))
+    for u in units if resume else ():
+        printer(said(u))
+    for where in dict.fromkeys(u.folder for u, _ in resumed):  # what a resume loads, checked before Ray started
+        printer(LoadPlan(RunFolder(where), {u.start.seed: c for u, c in resumed if u.folder == where})
+                .describe(whole=True))
 
-    continue_from = {str(s.seed): str(s.checkpoint) for s in to_train if s.checkpoint is not None}
-    seeds = tune.grid_search([s.seed for s in to_train])
-    if variants:  # each trial carries its variant's experiment; ExperimentPPO builds its settings from it
-        param_space = {**config.to_dict(), "seed": seeds, "env_config": tune.grid_search([
-            {**env_config(v.experiment), "variant": v.name, CONTINUE_FROM: {}} for v in variants])}
+    def starts_from(chosen: list[Unit]) -> dict[str, str]:
+        return {str(u.start.seed): str(u.start.checkpoint) for u in chosen if u.start.checkpoint is not None}
+
+    if variants:  # one trial per (variant, seed), each carrying its variant's experiment and seed;
+        # ExperimentPPO builds its PPO settings from them (one grid: Tune would cross two)
+        param_space = {**config.to_dict(), "env_config": tune.grid_search([
+            {**env_config(u.experiment), "variant": u.variant, "seed": u.start.seed, CONTINUE_FROM: starts_from([u])}
+            for u in to_train])}
     else:
-        config.environment(env_config={**config.env_config, CONTINUE_FROM: continue_from})
-        param_space = config.debugging(seed=seeds)
+        config.environment(env_config={**config.env_config, CONTINUE_FROM: starts_from(to_train)})
+        param_space = config.debugging(seed=tune.grid_search([u.start.seed for u in to_train]))
     folder.mkdir(parents=True, exist_ok=True)
     if variants:
         write_grid_file(folder, grid, variants)
-        link_variant_folders(folder, [v.name for v in variants], [s.seed for s in to_train])
-        printer(f"grid: {len(variants)} variant(s) x {len(to_train)} seed(s) = {len(variants) * len(to_train)} "
-                f"trials: {', '.join(v.name for v in variants)}")
-    keys = [(v.name, s.seed) for v in variants for s in starts] if variants else [("", s.seed) for s in starts]
-    view = LiveView(experiment, keys, printer)
-    for start in starts if not variants else ():  # where each begins (the seeds already at the budget: finished)
-        view.begin(("", start.seed), start.env_steps, "finished" if start.done else "pending")
+        link_variant_folders(folder, [(u.variant, u.start.seed) for u in to_train])
+        printer(f"grid: {len(variants)} variant(s) x {len(training.seeds)} seed(s), {len(to_train)} trial(s) to "
+                f"train: {', '.join(v.name for v in variants)}")
+    view = LiveView(experiment, [u.key for u in units], printer)
+    for u in units:  # where each begins (those already at the budget: finished)
+        view.begin(u.key, u.start.env_steps, "finished" if u.start.done else "pending")
     recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
     from ray.tune.logger import JsonLoggerCallback
 
@@ -163,17 +200,18 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     # checkpoints chosen above (Tune's own restore would start from its last snapshot instead)
     tuner = tune.Tuner(ExperimentPPO, param_space=param_space, run_config=run_config,
                        tune_config=tune.TuneConfig(trial_dirname_creator=trial_dir_name, trial_name_creator=trial_dir_name))
-    grid = tuner.fit()
+    grid_result = tuner.fit()
     view.close()
-    results = [_seed_result(r, recorder.retries) for r in grid] + skipped
+    results = [_seed_result(r, recorder.retries) for r in grid_result] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
     return results
 
 
-def _finished_result(folder: Path, start: SeedStart) -> SeedResult:
+def _finished_result(unit: Unit) -> SeedResult:
     """A seed already at its budget, as the summary reports it."""
-    return SeedResult(seed=start.seed, status="TERMINATED", folder=folder / seed_dir_name(start.seed),
-                      iterations=start.iteration, env_steps=start.env_steps, error=None)
+    start = unit.start
+    return SeedResult(seed=start.seed, status="TERMINATED", folder=unit.folder / seed_dir_name(start.seed),
+                      iterations=start.iteration, env_steps=start.env_steps, error=None, variant=unit.variant)
 
 
 def _seed_result(result, retries: dict[tuple[str, int], int]) -> SeedResult:
@@ -183,8 +221,7 @@ def _seed_result(result, retries: dict[tuple[str, int], int]) -> SeedResult:
     if result.error is not None:
         text = str(result.error).strip().splitlines()
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
-    seed = int(result.config["seed"])
-    variant = str(result.config.get("env_config", {}).get("variant", ""))
+    variant, seed = config_key(result.config)
     return SeedResult(seed=seed, status="ERROR" if result.error else "TERMINATED",
                       folder=folder, iterations=int(metrics.get("training_iteration", 0)),
                       env_steps=int(metrics.get("env_steps_total", 0)), error=error,
