@@ -81,6 +81,19 @@ safety-results: install
 	$(call other_way,quickstart_rta_penalty,env.filters.rta.enabled=false,quickstart_rta_penalty_without_rta)
 	$(call other_way,quickstart_blinn_phong_rta_penalty,env.filters.rta.enabled=false,quickstart_blinn_phong_rta_penalty_without_rta)
 
+# An ablation row through a grid (docs/training.md, "A grid of settings"): both variants trained as
+# one Tune run, each evaluated, then one table (about 15 minutes on 2 cores).
+.PHONY: ablation-quickstart_deadband
+ablation-quickstart_deadband: install
+	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_deadband.yaml --output runs
+	$(VENV)/bin/corl-inspect evaluate runs/ablation_quickstart_deadband --episodes 100
+	$(VENV)/bin/corl-inspect compare runs/ablation_quickstart_deadband --output runs/ablation_quickstart_deadband_compare
+	rm -rf results/ablations/quickstart_deadband_grid && mkdir -p results/ablations/quickstart_deadband_grid
+	cp runs/ablation_quickstart_deadband/grid.json runs/ablation_quickstart_deadband_compare/compare.md \
+	   runs/ablation_quickstart_deadband_compare/*_curves.png results/ablations/quickstart_deadband_grid/
+	for v in runs/ablation_quickstart_deadband/*/eval; do n=$$(basename $$(dirname $$v)); \
+	   case $$n in *@*) continue;; esac; cp $$v/summary.md results/ablations/quickstart_deadband_grid/summary_$$n.md; done
+
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 compare-results: install

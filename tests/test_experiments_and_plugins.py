@@ -24,6 +24,10 @@ def test_every_experiment_file_loads_and_steps(path):
     obs, reward, *_ = env.step(np.zeros((2, env.single_action_space.shape[0])))
     assert np.isfinite(obs).all() and np.isfinite(reward).all()
     assert load_experiment(path).to_yaml() == experiment.to_yaml()
+    from corl_inspect.grid import grid_of, variants
+
+    for variant in variants(experiment, grid_of(experiment)):  # a grid's every variant loads too
+        assert "grid" not in variant.experiment.to_plain()
 
 
 def test_reproduce_names_only_existing_experiments_and_the_tuned_pair_differs_as_documented():
