@@ -147,6 +147,20 @@ def _on_disk(seed_dir: Path) -> tuple[str | None, int, int]:
     return marked[-1].name, int(mark["iteration"]), int(mark["env_steps"])
 
 
+def _assert_one_run(seed_dir: Path, budget: int) -> list[dict[str, str]]:
+    """progress.csv reads as one uninterrupted run of the smoke experiment: each iteration once,
+    one batch of env steps per iteration up to the budget, the curriculum falling 0.002 per
+    iteration to its floor. Returns the rows."""
+    progress = read_csv(seed_dir / "progress.csv")
+    iterations = [int(r["iteration"]) for r in progress]
+    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= budget
+    steps = [int(r["env_steps"]) for r in progress]
+    assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
+    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
+    np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
+    return progress
+
+
 def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_path):
     """One run, killed with SIGKILL four times (before its first checkpoint, just after one,
     between two, late), each time resumed: each resume says where it starts, that is the newest
@@ -193,13 +207,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
     assert expected in final.stdout
-    progress = read_csv(seed_dir / "progress.csv")
-    iterations = [int(r["iteration"]) for r in progress]
-    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
-    steps = [int(r["env_steps"]) for r in progress]
-    assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
-    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
-    np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
+    _assert_one_run(seed_dir, 4800)
     names = [c.name for c in seed_dir.glob("checkpoint_*")]
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
 
@@ -255,13 +263,7 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     assert process.returncode == 0, said[-3000:]
     assert re.search(r"smoke seed 0: its process died \(.*\); retry 1 of 2, from checkpoint_\d+", said), said[-3000:]
     assert "retried 1 time after its process died" in said
-    progress = read_csv(seed_dir / "progress.csv")
-    iterations = [int(r["iteration"]) for r in progress]
-    assert iterations == list(range(1, len(iterations) + 1)) and int(progress[-1]["env_steps"]) >= 4800
-    steps = [int(r["env_steps"]) for r in progress]
-    assert all(b - a in range(230, 251) for a, b in zip(steps, steps[1:]))
-    weights = np.array([float(r["curriculum/delta_v_weight"]) for r in progress])
-    np.testing.assert_allclose(weights, np.maximum(0.01 - 0.002 * np.arange(1, len(weights) + 1), 0.001), atol=1e-9)
+    progress = _assert_one_run(seed_dir, 4800)
     restarts = RunFolder(out / "smoke").seeds()[0].restarts()  # the resume, then the retry
     assert len(restarts) == 2 and "--resume" in restarts[0]["command"]
     assert restarts[1]["retry"] == 1 and restarts[1]["from_checkpoint"]

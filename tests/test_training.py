@@ -153,41 +153,36 @@ def test_old_checkpoints_go_only_once_a_newer_one_is_old_enough(tmp_path):
     assert SeedFolder(0, tmp_path).prune_checkpoints(keep=2, safe_age_s=0.0) == [folders[2]]
 
 
-def _event_tags(folder) -> dict[str, list[tuple[int, float]]]:
-    """Scalars of the TensorBoard event files in a folder, read back from the TFRecord framing
-    (length, crc, event, crc) with tensorboardX's protobuf: tag -> [(step, value)]."""
+def _events(folder):
+    """The events of a folder's TensorBoard files, read back from the TFRecord framing (length,
+    crc, event, crc) with tensorboardX's protobuf."""
     import struct
 
     from tensorboardX.proto import event_pb2
 
-    tags: dict[str, list[tuple[int, float]]] = {}
     for path in sorted(folder.glob("events.out.tfevents.*")):
         data, at = path.read_bytes(), 0
         while at + 12 <= len(data):
             (length,) = struct.unpack("<Q", data[at:at + 8])
-            event = event_pb2.Event.FromString(data[at + 12:at + 12 + length])
+            yield event_pb2.Event.FromString(data[at + 12:at + 12 + length])
             at += 12 + length + 4
-            for value in event.summary.value:
-                tags.setdefault(value.tag, []).append((event.step, value.simple_value))
+
+
+def _event_tags(folder) -> dict[str, list[tuple[int, float]]]:
+    """Scalars of a folder's event files: tag -> [(step, value)]."""
+    tags: dict[str, list[tuple[int, float]]] = {}
+    for event in _events(folder):
+        for value in event.summary.value:
+            tags.setdefault(value.tag, []).append((event.step, value.simple_value))
     return tags
 
 
 def _event_starts(folder) -> list[int]:
     """The purge steps of a folder's event files: TensorBoard drops earlier files' events from each on."""
-    import struct
-
     from tensorboardX.proto import event_pb2
 
-    starts = []
-    for path in sorted(folder.glob("events.out.tfevents.*")):
-        data, at = path.read_bytes(), 0
-        while at + 12 <= len(data):
-            (length,) = struct.unpack("<Q", data[at:at + 8])
-            event = event_pb2.Event.FromString(data[at + 12:at + 12 + length])
-            at += 12 + length + 4
-            if event.HasField("session_log") and event.session_log.status == event_pb2.SessionLog.START:
-                starts.append(event.step)
-    return starts
+    return [e.step for e in _events(folder)
+            if e.HasField("session_log") and e.session_log.status == event_pb2.SessionLog.START]
 
 
 def test_tensorboard_files_carry_curricula_and_metrics_by_name(smoke_run):
