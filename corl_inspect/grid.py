@@ -11,6 +11,7 @@ import itertools
 import json
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import yaml
@@ -37,8 +38,11 @@ def parse_grid_option(text: str) -> tuple[str, list[Any]]:
         raise ExperimentError("a grid option is KEY=V1,V2,...", key="--grid", given=text,
                               allowed="e.g. --grid algorithm.lr=1e-4,3e-4")
     parts, depth, current = [], 0, ""
-    for char in values:
-        depth += char in "[{" and 1 or (char in "]}" and -1 or 0)
+    for char in values:  # split at the commas outside brackets and braces
+        if char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
         if char == "," and depth == 0:
             parts.append(current)
             current = ""
@@ -105,7 +109,7 @@ def variants(experiment: Experiment, grid: Mapping[str, list[Any]]) -> list[Vari
     return found
 
 
-def write_grid_file(folder, grid: Mapping[str, list[Any]], found: Sequence[Variant]) -> None:
+def write_grid_file(folder: Path, grid: Mapping[str, list[Any]], found: Sequence[Variant]) -> None:
     """grid.json at the top of the grid's run folder: the keys, and each variant's overrides; a
     resumed grid keeps the variants trained before (values are added, never forgotten)."""
     from corl_inspect.run_folder import write_text
@@ -121,20 +125,16 @@ def write_grid_file(folder, grid: Mapping[str, list[Any]], found: Sequence[Varia
                                  + listed}, indent=1))
 
 
-def expand_runs(folders) -> list:
+def expand_runs(folders: Sequence[Path]) -> list[Path]:
     """Run folders, each grid's replaced by its variant folders (in grid.json's order)."""
-    from pathlib import Path
-
-    out = []
+    out: list[Path] = []
     for folder in folders:
         out += variant_folders(folder) or [Path(folder)]
     return out
 
 
-def variant_folders(folder) -> list | None:
+def variant_folders(folder: Path) -> list[Path] | None:
     """The variant folders of a grid's run folder (from its grid.json), or None for a plain run."""
-    from pathlib import Path
-
     path = Path(folder) / GRID_FILE
     if not path.is_file():
         return None
