@@ -51,8 +51,8 @@ def from_row(status: SeedStatus, row: dict[str, str], experiment: Experiment, co
     for name in experiment.curricula:
         if row.get(f"curriculum/{name}", "") != "":
             status.curricula[name] = float(row[f"curriculum/{name}"])
-    if all(row.get(f"eval/{c}", "") != "" for c in columns):
-        status.evaluation = {c: float(row[f"eval/{c}"]) * experiment.measure(c).scale for c in columns}
+    if all(row.get(f"eval/{c}", "") != "" for c in columns):  # an iteration that evaluated
+        status.evaluation = _evaluation(row, experiment, columns)
 
 
 def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str]) -> list[str]:
