@@ -136,7 +136,7 @@ def _booby_trap(checkpoint: Path, marker: Path) -> None:
 @pytest.mark.parametrize("damage, problem", [
     ("run_info", "run_info.json is missing"),
     ("seed", "does not hold seed 0's run"),
-    ("checkpoint_mark", "not an RLlib checkpoint"),
+    ("rllib_mark", "not an RLlib checkpoint"),
     ("module_file", "policy module is incomplete"),
 ])
 def test_a_damaged_run_folder_is_refused_before_anything_is_unpickled(smoke_run, tmp_path, damage, problem):
@@ -154,13 +154,21 @@ def test_a_damaged_run_folder_is_refused_before_anything_is_unpickled(smoke_run,
         (seed.folder / "run_info.json").unlink()
     elif damage == "seed":
         (seed.folder / "run_info.json").write_text('{"seed": 7, "experiment": "smoke"}')
-    elif damage == "checkpoint_mark":
+    elif damage == "rllib_mark":
         (final / RLLIB_CHECKPOINT_FILE).unlink()
     else:
         (final / MODULE_PATH / "class_and_ctor_args.pkl").unlink()
     before = sorted(p.relative_to(run_dir) for p in run_dir.rglob("*"))
-    for load in (lambda: evaluate_run(run_dir, episodes=2, printer=lambda _: None),
-                 lambda: export_run(run_dir, printer=lambda _: None)):
+    from corl_inspect.evaluation.report import write_report
+
+    loads = [lambda: evaluate_run(run_dir, episodes=2, printer=lambda _: None),
+             lambda: export_run(run_dir, printer=lambda _: None),
+             lambda: write_report(run_dir, printer=lambda _: None, animate=False)]
+    if damage in ("run_info", "seed"):  # compare reads no checkpoint, but imports the plugins
+        from corl_inspect.evaluation.compare import compare_runs
+
+        loads.append(lambda: compare_runs([run_dir], tmp_path / "compare", printer=lambda _: None))
+    for load in loads:
         with pytest.raises(ExperimentError, match=problem) as exc:
             load()
         assert exc.value.file and str(seed.folder) in exc.value.file
