@@ -81,14 +81,19 @@ def _train(args) -> int:
     return 0 if all(r.status != "ERROR" for r in results) else 1
 
 
-def _status(args) -> int:
+def _run_dirs(args) -> list:
+    """The run folder given, or a grid's variant folders."""
     from pathlib import Path
-
-    from corl_inspect.training.status import render, status_columns, status_from_folder
 
     from corl_inspect.grid import expand_runs
 
-    tables = [status_from_folder(d) for d in expand_runs([Path(args.run_dir)])]
+    return expand_runs([Path(args.run_dir)])
+
+
+def _status(args) -> int:
+    from corl_inspect.training.status import render, status_columns, status_from_folder
+
+    tables = [status_from_folder(d) for d in _run_dirs(args)]
     experiment = tables[0][0]
     rows = [row for _, found in tables for row in found]
     print("\n".join(render(rows, experiment, status_columns(experiment))))
@@ -96,26 +101,20 @@ def _status(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from pathlib import Path
 
     from corl_inspect.evaluation.evaluate import evaluate_run
 
-    from corl_inspect.grid import expand_runs
-
-    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+    for run_dir in _run_dirs(args):
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
                      seed=args.seed, reps=args.bootstrap_reps)
     return 0
 
 
 def _report(args) -> int:
-    from pathlib import Path
 
     from corl_inspect.evaluation.report import write_report
 
-    from corl_inspect.grid import expand_runs
-
-    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+    for run_dir in _run_dirs(args):
         write_report(run_dir, seed=args.seed, episodes=tuple(args.episodes), animate=not args.no_animation)
     return 0
 
@@ -130,13 +129,10 @@ def _compare(args) -> int:
 
 
 def _export(args) -> int:
-    from pathlib import Path
 
     from corl_inspect.evaluation.export import export_run
 
-    from corl_inspect.grid import expand_runs
-
-    for run_dir in expand_runs([Path(args.run_dir)]):  # a grid: each variant
+    for run_dir in _run_dirs(args):
         export_run(run_dir, checkpoint=args.checkpoint)
     return 0
 

@@ -116,9 +116,17 @@ class SeedFolder:
     def experiment(self) -> Experiment:
         return load_experiment(self.experiment_file)
 
+    def experiment_data(self) -> Any:
+        """experiment.yaml as plain data (nothing imported; the file is resolved, no tags)."""
+        return yaml.safe_load(self.experiment_file.read_text())
+
+    def run_info(self) -> Any:
+        """run_info.json as written; OSError or ValueError when it is missing or broken."""
+        return json.loads((self.folder / RUN_INFO_FILE).read_text())
+
     def plugin_modules(self) -> list[str]:
         """The `plugins:` of this seed's experiment.yaml, read as data (nothing imported)."""
-        data = yaml.safe_load(self.experiment_file.read_text())
+        data = self.experiment_data()
         return list(data.get("plugins") or []) if isinstance(data, dict) else []
 
     def check(self) -> str:
@@ -126,12 +134,12 @@ class SeedFolder:
         they belong to this seed; an error naming the file otherwise."""
         info_file = self.folder / RUN_INFO_FILE
         try:
-            info = json.loads(info_file.read_text())
+            info = self.run_info()
         except (OSError, ValueError) as exc:
             raise ExperimentError(f"not a seed folder of a run: {RUN_INFO_FILE} is missing or not JSON ({exc})",
                                   file=str(info_file), allowed="a folder written by corl-inspect train") from None
         try:
-            data = yaml.safe_load(self.experiment_file.read_text())
+            data = self.experiment_data()
         except (OSError, yaml.YAMLError) as exc:
             raise ExperimentError(f"{EXPERIMENT_FILE} cannot be read ({exc})", file=str(self.experiment_file)) from None
         seeds = ((data or {}).get("training") or {}).get("seeds") if isinstance(data, dict) else None
@@ -154,7 +162,7 @@ class SeedFolder:
         self.folder.mkdir(parents=True, exist_ok=True)
         info_file = self.folder / RUN_INFO_FILE  # first: a seed folder with an experiment has its run_info
         try:
-            first = json.loads(info_file.read_text())
+            first = self.run_info()
         except (OSError, ValueError):
             first = None
         if isinstance(first, dict) and first.get("seed") == self.seed:
@@ -167,14 +175,14 @@ class SeedFolder:
     def record_restart(self, entry: dict[str, Any]) -> None:
         """Add a restart (e.g. a retry after the trial's process died) to run_info's `restarts`."""
         info_file = self.folder / RUN_INFO_FILE
-        info = json.loads(info_file.read_text()) if info_file.is_file() else {"seed": self.seed}
+        info = self.run_info() if info_file.is_file() else {"seed": self.seed}
         info.setdefault("restarts", []).append({"at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), **entry})
         write_text(info_file, json.dumps(info, indent=1))
 
     def restarts(self) -> list[dict[str, Any]]:
         """The sessions after the first that trained this seed (resumes and retries)."""
         try:
-            return list(json.loads((self.folder / RUN_INFO_FILE).read_text()).get("restarts", []))
+            return list(self.run_info().get("restarts", []))
         except (OSError, ValueError, AttributeError):
             return []
 

@@ -26,18 +26,14 @@ from corl_inspect.training import rllib_env
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 
 
-CONTINUE_FROM = "continue_from"  # env_config key: {seed: checkpoint folder} of a resumed sweep
-
-
 class ExperimentPPO(PPO):
     def __init__(self, config=None, **kwargs) -> None:
         # a grid's trials carry different experiments: the PPO settings come from the one this trial
         # carries (the same as the sweep's outside a grid), so that algorithm.* keys vary too
-        if isinstance(config, dict) and config.get("env_config", {}).get("variant"):
+        if isinstance(config, dict) and rllib_env.trial_key(config)[0]:
             from corl_inspect.training.ppo_config import ppo_config
 
-            variant = ppo_config(rllib_env.experiment_of(config["env_config"]),
-                                 seed=int(config["env_config"].get("seed", config.get("seed", 0))))
+            variant = ppo_config(rllib_env.experiment_of(config["env_config"]), seed=rllib_env.trial_key(config)[1])
             config = variant.environment(env_config=config["env_config"])
         super().__init__(config=config, **kwargs)
 
@@ -49,7 +45,7 @@ class ExperimentPPO(PPO):
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
         self._steps_before = 0  # env steps sampled before the current iteration
         super().setup(config)
-        start = config.env_config.get(CONTINUE_FROM, {}).get(str(config.seed))
+        start = config.env_config.get(rllib_env.CONTINUE_FROM, {}).get(str(config.seed))
         # a resumed sweep: this seed goes on from its newest complete checkpoint on disk. On a retry
         # (the process died) Tune restores the trial's newest checkpoint after this; the starting one
         # may be pruned by then, and is then not needed.

@@ -17,6 +17,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import (PROGRESS_HEAD, SeedFolder, progress_columns, read_trainer_state, seed_dir_name,
                                      write_checkpoint_mark)
 from corl_inspect.run_info import run_info
+from corl_inspect.training.rllib_env import CONTINUE_FROM, trial_key
 from corl_inspect.training.status import LiveView
 
 
@@ -50,23 +51,17 @@ def _last_line(path) -> str:
     return lines[-1][:300] if lines else "no message"
 
 
-def config_key(config: dict) -> tuple[str, int]:
-    """(variant, seed) of a trial's configuration: a grid's trials carry both in env_config."""
-    env = config.get("env_config", {})
-    return str(env.get("variant", "")), int(env.get("seed", config.get("seed", 0)))
-
-
 def seed_of(trial) -> int:
-    return config_key(trial.config)[1]
+    return trial_key(trial.config)[1]
 
 
 def variant_of(trial) -> str:
     """The trial's grid variant ("" outside a grid)."""
-    return config_key(trial.config)[0]
+    return trial_key(trial.config)[0]
 
 
 def key_of(trial) -> tuple[str, int]:
-    return config_key(trial.config)
+    return trial_key(trial.config)
 
 
 def trial_dir_name(trial) -> str:
@@ -200,7 +195,7 @@ class RunRecorder(tune.Callback):
         cause = _last_line(trial.error_file)
         seed_folder_of(trial).record_restart({"retry": self.retries[key], "cause": cause,
                                               "from_checkpoint": trial.checkpoint.path if trial.checkpoint else None})
-        resumed_from = trial.config.get("env_config", {}).get("continue_from", {}).get(str(seed))
+        resumed_from = trial.config.get("env_config", {}).get(CONTINUE_FROM, {}).get(str(seed))
         start = (Path(trial.checkpoint.path).name if trial.checkpoint else
                  Path(resumed_from).name if resumed_from else "the start")
         self.print(f"{self.label(trial)}: its process died ({cause}); retry "

@@ -125,12 +125,10 @@ def plan_resume(experiment: Experiment, folder: Path) -> list[SeedStart]:
 def run_budget(output: Path, name: str) -> int | None:
     """The largest `training.timesteps` the seed folders of the run `output/name` were trained
     for (read as data), or None when there is no such run yet."""
-    import yaml
-
     budgets = []
     folder = RunFolder.of(output, name).path
     for path in [*folder.glob("seed_*/experiment.yaml"), *folder.glob("*/seed_*/experiment.yaml")]:  # grid too
-        data = yaml.safe_load(path.read_text())
+        data = SeedFolder(0, path.parent).experiment_data()
         if isinstance(data, dict) and isinstance((data.get("training") or {}).get("timesteps"), int):
             budgets.append(data["training"]["timesteps"])
     return max(budgets, default=None)

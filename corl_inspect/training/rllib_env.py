@@ -1,7 +1,9 @@
 """The experiment's vector env as RLlib builds it inside each env runner.
 
 `env_config` carries the resolved experiment (so remote workers need no files) and the current
-values of run-time parameters (so a rebuilt runner starts from the curriculum's value).
+values of run-time parameters (so a rebuilt runner starts from the curriculum's value); a trial's
+own keys ride along: its grid variant and seed, and the checkpoint a resumed seed starts from
+(`trial_key`, `CONTINUE_FROM`).
 `experiment_of(env_config)` loads that experiment once per process: the trainer, the curriculum
 and every env built in the same process share one immutable `Experiment`.
 """
@@ -18,6 +20,14 @@ from corl_inspect.load import load_experiment
 from corl_inspect.vector_env import ExperimentVectorEnv
 
 ENV_NAME = "corl_inspect_vector_env"
+VARIANT, SEED, CONTINUE_FROM = "variant", "seed", "continue_from"  # a trial's keys in env_config
+
+
+def trial_key(config: dict[str, Any]) -> tuple[str, int]:
+    """(variant, seed) of a trial's configuration: a grid's trials carry both in env_config,
+    others only the seed, at the top."""
+    env = config.get("env_config", {})
+    return str(env.get(VARIANT, "")), int(env.get(SEED, config.get("seed", 0)))
 
 
 @lru_cache(maxsize=8)

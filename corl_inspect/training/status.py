@@ -10,8 +10,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, TextIO
 
-import yaml
-
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, SeedFolder
 
@@ -88,7 +86,7 @@ def status_from_folder(run_dir: Path, now: float | None = None) -> tuple[Experim
     rows = []
     variant = run.path.name if (run.path.parent / "grid.json").is_file() else ""
     for s in seeds:
-        budget = int(yaml.safe_load(s.experiment_file.read_text())["training"]["timesteps"])
+        budget = int(s.experiment_data()["training"]["timesteps"])
         row = SeedStatus(s.seed, budget, variant=variant, retries=sum("retry" in r for r in s.restarts()))
         progress = s.progress()
         if progress:

@@ -18,7 +18,8 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint, seed_dir_name
 from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
-from corl_inspect.training.progress import RunRecorder, config_key, link_variant_folders, trial_dir_name
+from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
+from corl_inspect.training.rllib_env import trial_key
 from corl_inspect.training.resume import SeedStart, plan_resume
 from corl_inspect.training.status import LiveView
 
@@ -100,7 +101,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     """Train every seed (of every grid variant) as one Tune run; see the module's docstring."""
     from ray import tune
 
-    from corl_inspect.training.algorithm import CONTINUE_FROM, ExperimentPPO
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.rllib_env import CONTINUE_FROM, SEED, VARIANT
     from corl_inspect.training.ppo_config import env_config, ppo_config
 
     if experiment.training is None or experiment.algorithm is None:
@@ -164,7 +166,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     if variants:  # one trial per (variant, seed), each carrying its variant's experiment and seed;
         # ExperimentPPO builds its PPO settings from them (one grid: Tune would cross two)
         param_space = {**config.to_dict(), "env_config": tune.grid_search([
-            {**env_config(u.experiment), "variant": u.variant, "seed": u.start.seed, CONTINUE_FROM: starts_from([u])}
+            {**env_config(u.experiment), VARIANT: u.variant, SEED: u.start.seed, CONTINUE_FROM: starts_from([u])}
             for u in to_train])}
     else:
         config.environment(env_config={**config.env_config, CONTINUE_FROM: starts_from(to_train)})
@@ -221,7 +223,7 @@ def _seed_result(result, retries: dict[tuple[str, int], int]) -> SeedResult:
     if result.error is not None:
         text = str(result.error).strip().splitlines()
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
-    variant, seed = config_key(result.config)
+    variant, seed = trial_key(result.config)
     return SeedResult(seed=seed, status="ERROR" if result.error else "TERMINATED",
                       folder=folder, iterations=int(metrics.get("training_iteration", 0)),
                       env_steps=int(metrics.get("env_steps_total", 0)), error=error,
