@@ -2,7 +2,7 @@
 from gymnasium.envs.registration import register, registry as _gym_registry
 
 from corl_inspect.api import make_env
-from corl_inspect.errors import ExperimentError
+from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import load_experiment
 from corl_inspect.single_env import ExperimentEnv
@@ -17,6 +17,7 @@ __all__ = [
     "ExperimentEnv",
     "ExperimentError",
     "ExperimentVectorEnv",
+    "PluginOutputError",
     "load_experiment",
     "make_env",
 ]

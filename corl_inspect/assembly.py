@@ -15,6 +15,7 @@ from corl_inspect.experiment import Component, Experiment
 from corl_inspect.pipeline import KeyedPlugin, Pipeline
 from corl_inspect.plugin import FILTER_FIELDS, BuildContext, Plugin, missing_members
 from corl_inspect.schema import SECTION_KINDS
+from corl_inspect.yaml_loader import origin_of
 
 STEP_SPACE = spaces.Box(0, np.iinfo(np.int64).max, (), np.int64)  # signals["episode"]["step"]
 FLAG_SPACE = spaces.Box(0, 1, (), np.bool_)  # each of signals["dones"]
@@ -105,4 +106,7 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
         raise experiment.error(["env", "actuators"], f"the simulator needs controls no actuator provides: {missing}",
                                allowed=", ".join(sorted(provided)) or "none")
     info = {name: _check_signal(ref, ["env", "info", name], context, experiment) for name, ref in experiment.info.items()}
-    return Pipeline(num_envs, simulator, sections, info, experiment.metrics, context.signal_spaces, info_level)
+    files = {c.path.removeprefix("env."): origin_of(experiment.origins, tuple(c.path.split(".")))
+             for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}
+    return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
+                    experiment.check_outputs, files)

@@ -15,7 +15,7 @@ import argparse
 import sys
 import time
 
-from corl_inspect.errors import ExperimentError
+from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.load import load_experiment
 
 
@@ -39,7 +39,11 @@ def _check(args) -> int:
         from corl_inspect.training.ppo_config import ppo_config
 
         ppo_config(experiment)
+    from corl_inspect.rollout import checked_steps
+
+    steps = checked_steps(experiment)  # what every plugin returns, against what it declares
     print(experiment.to_yaml(), end="")
+    print(f"# {steps} random steps of 2 copies, every plugin output as declared", file=sys.stderr)
     return 0
 
 
@@ -198,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.run(args)
-    except ExperimentError as exc:
+    except (ExperimentError, PluginOutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

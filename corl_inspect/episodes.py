@@ -1,25 +1,34 @@
 """Per-episode metrics, accumulated batched inside the environment.
 
 The experiment's `metrics:` section says which info key each metric reads and how an episode
-reduces it (last, sum, mean, max, min). On the step an episode ends, `info["episode"]` holds
-its return, length and metrics, masked (gymnasium's vector layout) to the copies that ended.
+reduces it (last, sum, mean, max, min); every reward term is summed as well (metric
+`reward_<key>`). On the step an episode ends, `info["episode"]` holds what gymnasium's
+`RecordEpisodeStatistics` writes there (`r`: return, `l`: length in steps, `t`: wall time in s
+since the episode began) and, beside it, the metrics by name, masked (gymnasium's vector layout)
+to the copies that ended.
 """
 from __future__ import annotations
 
+import time
 from typing import Any, Mapping
 
 import numpy as np
 
 from corl_inspect.schema import MetricSpec
 
+# gymnasium's keys in info["episode"] -> the names of those episode columns in tables and files
+GYMNASIUM_KEYS = {"r": "return", "l": "length"}
+WALL_TIME_KEY = "t"  # wall time: not an episode column (it differs run to run)
+
 
 class EpisodeAccumulator:
-    """Running return, length and metrics of each copy's current episode."""
+    """Running return, length, wall time and metrics of each copy's current episode."""
 
     def __init__(self, num_envs: int, metrics: Mapping[str, MetricSpec]) -> None:
         self.metrics = {name: (spec.info, spec.reduce) for name, spec in metrics.items()}
         self.returns = np.zeros(num_envs)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
+        self.started_at = np.full(num_envs, time.perf_counter())
         self.values = {name: np.zeros(num_envs) for name in self.metrics}
 
     def add(self, started: np.ndarray, reward: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -27,9 +36,11 @@ class EpisodeAccumulator:
         raw info quantities by name; their reward is not counted); the others add theirs.
         Returns the episode so far, per copy."""
         running = ~started
+        now = time.perf_counter()
         self.returns = np.where(started, 0.0, self.returns + reward)
         self.lengths = np.where(started, 0, self.lengths + 1)
-        out = {"return": self.returns, "length": self.lengths}
+        self.started_at = np.where(started, now, self.started_at)
+        out = {"r": self.returns, "l": self.lengths, WALL_TIME_KEY: np.round(now - self.started_at, 6)}
         for name, (key, reduce) in self.metrics.items():
             value, acc = np.asarray(info[key], dtype=float), self.values[name]
             if reduce == "last":
@@ -45,13 +56,20 @@ class EpisodeAccumulator:
         return out
 
 
+def episode_columns(episode: Mapping[str, Any]) -> dict[str, Any]:
+    """An `info["episode"]` entry (one copy's values, masks dropped) by its column names:
+    `r` and `l` as return and length, the wall time left out, the metrics as they are."""
+    return {GYMNASIUM_KEYS.get(k, k): v for k, v in episode.items() if k != WALL_TIME_KEY and not k.startswith("_")}
+
+
 def finished_episodes(info: dict[str, Any], ended: np.ndarray) -> list[dict[str, Any]]:
     """The episodes that ended this step, as plain dicts (copy, outcome, return, length, metrics)."""
+    if not ended.any():
+        return []
     episode = info["episode"]
-    names = [k for k in episode if not k.startswith("_")]
     rows = []
     for i in np.flatnonzero(ended):
         row: dict[str, Any] = {"copy": int(i), "outcome": str(info["outcome"][i])}
-        row.update({name: episode[name][i].item() for name in names})
+        row.update(episode_columns({name: value[i].item() for name, value in episode.items()}))
         rows.append(row)
     return rows

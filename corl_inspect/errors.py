@@ -42,6 +42,11 @@ class ExperimentError(ValueError):
         return ExperimentError(self.problem, file=file, key=self.key, given=self.given, allowed=self.allowed)
 
 
+class PluginOutputError(ValueError):
+    """A plugin returned something other than what it declared (`corl_inspect.output_checks`):
+    names the component (`env.SECTION.KEY`) and its plugin."""
+
+
 def key_path(parts) -> str:
     """('env', 'rewards', 3, 'weight') -> 'env.rewards[3].weight'."""
     text = ""

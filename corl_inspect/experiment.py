@@ -9,7 +9,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, Sequence, get_args, get_origin
 
 import yaml
 from pydantic import ValidationError
@@ -19,7 +19,7 @@ from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import (
     IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, SOURCE_SECTIONS, ExperimentSpec, MetricSpec, ReportSpec,
-    split_parameter_path,
+    reward_term_info, reward_term_metric, split_parameter_path,
 )
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 from corl_inspect.yaml_loader import Origins, apply_override, leaf_paths, load_yaml, origin_of
@@ -62,6 +62,8 @@ class Experiment:
     components: Mapping[str, tuple[Component, ...]]  # "simulator" and each section -> components in file order
     info: Mapping[str, str]  # info key -> "source.field"
     metrics: Mapping[str, MetricSpec]  # per-episode metric name -> its spec
+    term_metrics: Mapping[str, MetricSpec] = field(default_factory=dict)  # reward_<key> -> each reward term's sum
+    check_outputs: str = "first"  # env.check_outputs
     algorithm: AlgorithmSpec | None = None
     training: TrainingSpec | None = None
     report: ReportSpec = field(default_factory=ReportSpec)
@@ -79,9 +81,16 @@ class Experiment:
         return tuple(c.key for c in self.section("dones"))
 
     @property
+    def episode_metrics(self) -> Mapping[str, MetricSpec]:
+        """Every per-episode metric the env accumulates: the file's (and filters') metrics, then
+        the sum of each reward term."""
+        return {**self.metrics, **self.term_metrics}
+
+    @property
     def episode_columns(self) -> tuple[str, ...]:
-        """What every finished episode reports: return, length (steps) and each metric."""
-        return (*EPISODE_TOTALS, *self.metrics)
+        """What every finished episode reports: return, length (steps), each metric, then each
+        reward term's sum."""
+        return (*EPISODE_TOTALS, *self.metrics, *self.term_metrics)
 
     @property
     def reported_columns(self) -> tuple[str, ...]:
@@ -90,8 +99,8 @@ class Experiment:
 
     def measure(self, name: str) -> Measure:
         """Label and scale of an episode column (a metric's own, or the defaults of return and length)."""
-        if name in self.metrics:
-            spec = self.metrics[name]
+        if name in self.episode_metrics:
+            spec = self.episode_metrics[name]
             return Measure(spec.label or name, spec.scale, spec.better)
         return EPISODE_TOTALS.get(name, Measure(name))
 
@@ -170,10 +179,42 @@ def _validation_error(exc: ValidationError, prefix: tuple, origins: Origins, mod
     if first["type"] != "missing":
         details["given"] = first.get("input")
     if first["type"] == "extra_forbidden" and model is not None:
-        details["allowed"] = "keys " + ", ".join((["plugin"] if prefix[:1] == ("env",) else []) + list(model.model_fields))
+        section = _model_at(model, tuple(first["loc"][:-1])) or model  # the mapping the unknown key sits in
+        details["allowed"] = "keys " + ", ".join((["plugin"] if prefix[:1] == ("env",) else [])
+                                                 + list(section.model_fields))
     more = len(exc.errors()) - 1
     problem = first["msg"] + (f" (and {more} more problem{'s' if more > 1 else ''})" if more else "")
     return ExperimentError(problem, file=origin_of(origins, loc), key=key_path(loc), **details)
+
+
+def _model_at(model: type, loc: tuple) -> type | None:
+    """The pydantic model of the mapping at key path `loc` inside `model` (through optional
+    fields, lists and dicts of models), or None."""
+    keyed = False  # the last field was a dict: the next part is one of its keys
+    for part in loc:
+        if keyed or isinstance(part, int):  # a dict's key or a list's index: the item's model is known
+            keyed = False
+            continue
+        field_info = getattr(model, "model_fields", {}).get(part)
+        if field_info is None:
+            return None
+        keyed = get_origin(field_info.annotation) is dict or any(
+            get_origin(a) is dict for a in get_args(field_info.annotation))
+        model = _unwrapped(field_info.annotation)
+        if model is None:
+            return None
+    return model if hasattr(model, "model_fields") else None
+
+
+def _unwrapped(annotation: Any) -> type | None:
+    """The model class inside `X | None`, `list[X]` or `dict[str, X]`; None if there is none."""
+    if hasattr(annotation, "model_fields"):
+        return annotation
+    for arg in reversed(get_args(annotation)):  # dict[str, X]: the value type comes last
+        found = _unwrapped(arg)
+        if found is not None:
+            return found
+    return None
 
 
 def _component(section: str, key: str, raw: Any, registry: Registry, origins: Origins) -> Component:
@@ -230,15 +271,17 @@ def read_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origi
         components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
     _check_unique_sources(components, origins)
     info, metrics = dict(env.info), dict(spec.metrics)
+    terms = {reward_term_info(c.key) for c in components["rewards"]}
     for name, metric in metrics.items():
-        if metric.info not in info:
-            raise ExperimentError("a metric reads an info key that env.info does not define",
+        if metric.info not in info and metric.info not in terms:
+            raise ExperimentError("a metric reads an info key that env.info does not define, nor a reward term",
                                   file=origin_of(origins, ("metrics", name, "info")), key=f"metrics.{name}.info",
-                                  given=metric.info, allowed=", ".join(info) or "none")
+                                  given=metric.info, allowed=", ".join([*info, *sorted(terms)]) or "none")
     for component in components["filters"]:
         _add_filter_logs(component, info, metrics, origins)
-    return Experiment(spec.name, data, origins, registry, components, info, metrics,
-                      spec.algorithm, spec.training, spec.report)
+    term_metrics = _reward_term_logs(components["rewards"], metrics, origins)
+    return Experiment(spec.name, data, origins, registry, components, info, metrics, term_metrics,
+                      env.check_outputs, spec.algorithm, spec.training, spec.report)
 
 
 def _check_unique_sources(components: Mapping[str, tuple[Component, ...]], origins: Origins) -> None:
@@ -250,6 +293,19 @@ def _check_unique_sources(components: Mapping[str, tuple[Component, ...]], origi
                 raise ExperimentError("two components name the same signal source", file=origin_of(origins, (
                     "env", section, c.key)), key=c.path, given=c.key, allowed=f"a key other than those of {seen[c.key]}")
             seen[c.key] = c.path
+
+
+def _reward_term_logs(rewards: tuple[Component, ...], metrics: Mapping[str, MetricSpec],
+                      origins: Origins) -> dict[str, MetricSpec]:
+    """Every reward term's per-episode sum, as the metric `reward_<key>`."""
+    out = {reward_term_metric(c.key): MetricSpec(info=reward_term_info(c.key), reduce="sum", label=f"reward: {c.key}")
+           for c in rewards}
+    clash = [n for n in out if n in metrics]
+    if clash:
+        raise ExperimentError("each reward term's episode sum is logged under this name", file=origin_of(
+            origins, ("metrics", clash[0])), key=f"metrics.{clash[0]}", given=clash[0],
+            allowed=f"a name other than {', '.join(out)}")
+    return out
 
 
 def _add_filter_logs(component: Component, info: dict[str, str], metrics: dict[str, MetricSpec],

@@ -14,7 +14,7 @@ from typing import Sequence
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.registry import import_order
-from corl_inspect.yaml_loader import load_yaml, origin_of
+from corl_inspect.yaml_loader import is_plugin_file, load_yaml, origin_of
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,8 @@ def _find_spec(fullname: str, search: list[str] | None):
 def module_location(name: str) -> str | None:
     """The file a module would be loaded from, located component by component by the import
     finders alone, so that no package's `__init__` runs (already imported: its file)."""
+    if is_plugin_file(name):  # a file path, made absolute by the loader
+        return name if Path(name).is_file() else None
     if name in sys.modules:
         return getattr(sys.modules[name], "__file__", None) or "already imported"
     parts = name.split(".")
@@ -61,8 +63,8 @@ def experiment_modules(paths: Sequence[str | Path], overrides: Sequence[str] = (
     data, origins = load_yaml(list(paths), list(overrides))
     listed = data.get("plugins", []) if isinstance(data, dict) else []
     if not isinstance(listed, list) or not all(isinstance(m, str) for m in listed):
-        raise ExperimentError("plugins must be a list of module names", file=origin_of(origins, ("plugins",)),
-                              key="plugins", given=listed, allowed="e.g. [plugins.inspection]")
+        raise ExperimentError("plugins must be a list of module names or .py files", file=origin_of(origins, ("plugins",)),
+                              key="plugins", given=listed, allowed="e.g. [plugins.inspection, my_plugins.py]")
     source = origin_of(origins, ("plugins",)) or "the experiment"
     return [ModuleSource(name, ", and ".join(f"{source}: plugins" if why == "plugins" else why for why in reasons),
                          module_location(name)) for name, reasons in import_order(listed)]

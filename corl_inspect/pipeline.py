@@ -18,8 +18,9 @@ from pydantic import ValidationError
 
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError
+from corl_inspect.output_checks import OutputChecks
 from corl_inspect.plugin import Plugin, Signals, SignalSpaces, Simulator
-from corl_inspect.schema import MetricSpec, split_parameter_path
+from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
 from corl_inspect.spaces import concat_boxes
 
 INFO_LEVELS = ("full", "episode")  # full: every env.info quantity and reward term; episode: outcomes only
@@ -45,6 +46,8 @@ class Pipeline:
         metrics: Mapping[str, MetricSpec],
         signal_spaces: SignalSpaces,
         info_level: str = "full",
+        check_outputs: str = "first",
+        files: Mapping[str, str | None] | None = None,
     ) -> None:
         if info_level not in INFO_LEVELS:
             raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
@@ -52,9 +55,12 @@ class Pipeline:
         self.actuators, self.filters, self.sensors = sections["actuators"], sections["filters"], sections["sensors"]
         self.observations, self.dones, self.rewards = sections["observation"], sections["dones"], sections["rewards"]
         self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
+        # each plugin's output against what it declares; `files`: 'sensors.camera' -> the file that configured it
+        self.checks = OutputChecks(check_outputs, num_envs, files)
         # what every step needs, computed once
         self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
         slices = [o.plugin.space() for o in self.observations]
+        self._observation_slices = slices
         self.observation_space = concat_boxes(slices)
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
         self._action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
@@ -100,9 +106,10 @@ class Pipeline:
 
     # --- the stages, in running order --------------------------------------------------------
     def _checked(self, actions: np.ndarray) -> np.ndarray:
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        if actions.shape[1] != self.action_space.shape[0]:
-            raise ValueError(f"actions must have shape ({self.num_envs}, {self.action_space.shape[0]}), got {actions.shape}")
+        actions = np.asarray(actions, dtype=np.float64)
+        expected = (self.num_envs, self.action_space.shape[0])
+        if actions.shape != expected:  # never reshaped: a fitting size in another shape mixes up copies
+            raise ValueError(f"actions must have shape {expected} (copies, action size), got {actions.shape}")
         if not np.isfinite(actions).all():
             bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
             raise ValueError(
@@ -114,7 +121,10 @@ class Pipeline:
     def _act(self, actions: np.ndarray) -> Signals:
         """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
         slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
-        return {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
+        signals = {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
+        for a in self.actuators:
+            self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
+        return signals
 
     def _filter(self, signals: Signals, idle: bool = False) -> dict[str, np.ndarray]:
         """The simulator's controls: the actuators', each filter in turn replacing those it guards,
@@ -131,6 +141,7 @@ class Pipeline:
                 out |= {"intervened": np.zeros(self.num_envs, dtype=bool), "correction": np.zeros(self.num_envs)}
             else:
                 out = f.plugin.apply(signals)
+                self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
             signals[f.key] = out
             controls.update({name: out[name] for name in f.plugin.filtered_controls()})
         return controls
@@ -146,21 +157,34 @@ class Pipeline:
     def _measure(self, signals: Signals, started: np.ndarray) -> None:
         """The simulator's state, the step count and every sensor's fields, into `signals`."""
         signals["sim"] = self.simulator.state
+        self.checks.fields("simulator", self.simulator, signals["sim"], self.signal_spaces["sim"])
         signals["episode"] = {"step": self.steps}
         for sensor in self.sensors:
             signals[sensor.key] = sensor.plugin.measure(signals, started)
+            self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
+                               self.signal_spaces[sensor.key])
         self.last_signals = signals
 
     def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
         """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
-        flags = {d.key: d.plugin.check(signals) & running for d in self.dones}
+        flags = {}
+        for d in self.dones:
+            flag = d.plugin.check(signals)
+            self.checks.flags(f"dones.{d.key}", d.plugin, flag)
+            flags[d.key] = flag & running
         signals["dones"] = flags
         return flags
 
     def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
-        """Each term by key (0 for a copy that starts now) and their (E,) sum."""
-        terms = {r.key: np.where(running, r.plugin.compute(signals, flags), 0.0) for r in self.rewards}
+        """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
+        terms = {}
+        for r in self.rewards:
+            term = r.plugin.compute(signals, flags)
+            self.checks.values(f"rewards.{r.key}", r.plugin, term)
+            terms[r.key] = np.where(running, term, 0.0)
         reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
+        if not np.isfinite(reward).all():
+            self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
         return terms, reward
 
     def _outcomes(self, flags: dict[str, np.ndarray]):
@@ -175,7 +199,10 @@ class Pipeline:
         return code, ended & ~truncated, truncated
 
     def _observation(self, signals: Signals) -> np.ndarray:
-        obs = np.concatenate([o.plugin.observe(signals) for o in self.observations], axis=1).astype(np.float32)
+        parts = [o.plugin.observe(signals) for o in self.observations]
+        for o, part, space in zip(self.observations, parts, self._observation_slices):
+            self.checks.array(f"observation.{o.key}", o.plugin, part, space)
+        obs = np.concatenate(parts, axis=1).astype(np.float32)
         if not np.isfinite(obs).all():
             self._refuse_non_finite(obs)
         return obs
@@ -190,21 +217,22 @@ class Pipeline:
     def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
               code: np.ndarray) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
-        step an episode ends, `episode` (masked to the copies that ended) holds its return,
-        length and the experiment's metrics."""
+        step an episode ends (only then), `episode` (masked to the copies that ended) holds gymnasium's
+        `r`, `l`, `t` and the experiment's metrics (`episodes`)."""
         raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
         mask, ended = self._all, code > 0
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
                 info[name], info["_" + name] = value, mask
-            info["reward_terms"] = {**terms, **{"_" + k: mask for k in terms}}
-            info["_reward_terms"] = mask
+            info[REWARD_TERMS] = {**terms, **{"_" + k: mask for k in terms}}
+            info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
-        episode = self.episodes.add(started, reward, raw)
-        info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
-        info["_episode"] = ended
+        episode = self.episodes.add(started, reward, raw | {reward_term_info(k): v for k, v in terms.items()})
+        if ended.any():  # as gymnasium's RecordEpisodeStatistics: present only on a step an episode ended
+            info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
+            info["_episode"] = ended
         return info
 
     # --- run-time parameters ------------------------------------------------------------------

@@ -3,30 +3,58 @@
 A plugin module lists its classes in a module-level `PLUGINS` tuple. A registry is made from
 the framework's built-ins, the modules named by installed packages' entry points (group
 `corl_inspect.plugins`, each pointing at such a module) and the modules an experiment lists
-under `plugins:`. Two different classes under one kind and name are an error, never a guess.
+under `plugins:` (importable names, or `.py` files, made absolute by the loader). Two different classes under one kind and name are an error, never a guess.
 """
 from __future__ import annotations
 
 import difflib
+import hashlib
 import importlib
+import importlib.util
 import inspect
+import sys
 from dataclasses import dataclass
 from importlib.metadata import entry_points
-from types import MappingProxyType
+from pathlib import Path
+from types import MappingProxyType, ModuleType
 from typing import Iterable, Mapping
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.plugin import PLUGIN_KINDS, Plugin
+from corl_inspect.yaml_loader import is_plugin_file
 
 ENTRY_POINT_GROUP = "corl_inspect.plugins"
 BUILTIN_MODULES = ("corl_inspect.builtin_plugins",)
 
 
+def _import_file(path: str) -> ModuleType:
+    """A plugin module given as a file: imported once per process under a name made from its path
+    (so two files of the same name do not collide), without touching sys.path."""
+    file = Path(path)
+    name = "corl_inspect_plugin_file_" + hashlib.sha1(str(file).encode()).hexdigest()[:12] + "_" + file.stem
+    if name in sys.modules:
+        return sys.modules[name]
+    if not file.is_file():
+        raise ExperimentError("plugin file not found", key="plugins", given=path,
+                              allowed="a module name, or a .py file relative to the experiment file that lists it")
+    spec = importlib.util.spec_from_file_location(name, file)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
 def _module_plugins(module_name: str) -> tuple[type[Plugin], ...]:
     try:
-        module = importlib.import_module(module_name)
+        module = _import_file(module_name) if is_plugin_file(module_name) else importlib.import_module(module_name)
     except ImportError as exc:
-        raise ExperimentError(f"cannot import plugin module: {exc}", key="plugins", given=module_name) from exc
+        hint = ("; a module outside the package must be on the import path (PYTHONPATH), or name its file: "
+                "plugins: [path/to/module.py]") if isinstance(exc, ModuleNotFoundError) else ""
+        raise ExperimentError(f"cannot import plugin module: {exc}{hint}", key="plugins", given=module_name) from exc
     found = getattr(module, "PLUGINS", None)
     if found is None:
         raise ExperimentError(

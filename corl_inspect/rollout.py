@@ -1,6 +1,7 @@
 """Run a policy on the vector env and collect finished episodes."""
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 from typing import Any, Callable
 
@@ -74,7 +75,21 @@ def start_columns(info: dict[str, Any]) -> dict[str, np.ndarray]:
 def summary(episodes: list[dict[str, Any]]) -> str:
     """A few lines: outcome counts and the mean and range of every numeric column."""
     lines = [f"{len(episodes)} episodes: " + ", ".join(f"{k} {v}" for k, v in sorted(Counter(e["outcome"] for e in episodes).items()))]
-    for key in [k for k in episodes[0] if k not in ("copy", "outcome")] if episodes else []:
+    keys = [k for k in episodes[0] if k not in ("copy", "outcome")] if episodes else []
+    width = max(map(len, keys), default=0)
+    for key in keys:
         values = np.array([e[key] for e in episodes], dtype=float)
-        lines.append(f"  {key:<20} mean {values.mean():12.4g}   min {values.min():12.4g}   max {values.max():12.4g}")
+        lines.append(f"  {key:<{width}} mean {values.mean():12.4g}   min {values.min():12.4g}   max {values.max():12.4g}")
     return "\n".join(lines)
+
+
+def checked_steps(experiment: Experiment, steps: int = 30, num_envs: int = 2, seed: int = 0) -> int:
+    """A short random rollout with every plugin output checked at every step (`env.check_outputs:
+    always`), copies restarting as they end: what `corl-inspect check` runs after reading the
+    file. Returns the number of steps; a bad output raises `PluginOutputError` naming the plugin."""
+    env = ExperimentVectorEnv(dataclasses.replace(experiment, check_outputs="always"), num_envs=num_envs, seed=seed)
+    policy = random_policy(env.single_action_space, seed)
+    obs, _ = env.reset(seed=seed)
+    for _ in range(steps):
+        obs, *_ = env.step(policy(obs))
+    return steps

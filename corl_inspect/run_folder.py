@@ -60,10 +60,14 @@ SAFE_AGE_S = 120.0  # far longer than Tune's experiment snapshots can lag behind
 def progress_columns(experiment: Experiment) -> list[str]:
     """The columns of progress.csv for this experiment, in order."""
     schedules = ["schedule/log_std_cap"] if experiment.algorithm and experiment.algorithm.max_log_std else []
-    # the two sources of PROGRESS_SOURCES, in the file's column order (train first)
-    per_source = [[f"{source}/{k}" for k in experiment.episode_columns]
-                  + [f"{source}/rate_{o}" for o in experiment.outcomes] for source in ("train", "eval")]
-    return PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0] + per_source[1]
+    # the two sources of PROGRESS_SOURCES, in the file's column order (train first); the reward
+    # terms' sums last, so the columns before them are those of files written before they were logged
+    terms = list(experiment.term_metrics)
+    columns = [k for k in experiment.episode_columns if k not in experiment.term_metrics]
+    per_source = [[f"{source}/{k}" for k in columns] + [f"{source}/rate_{o}" for o in experiment.outcomes]
+                  for source in ("train", "eval")]
+    return (PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0]
+            + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms])
 
 
 SEED_PREFIX = "seed_"

@@ -16,6 +16,17 @@ from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
+REWARD_TERMS = "reward_terms"  # info key of each step's reward terms by key; `reward_terms.<key>` for a metric
+
+
+def reward_term_info(key: str) -> str:
+    """The info key a metric reads for the reward term `key`."""
+    return f"{REWARD_TERMS}.{key}"
+
+
+def reward_term_metric(key: str) -> str:
+    """The name of the episode sum of the reward term `key`, logged for every experiment."""
+    return f"reward_{key}"
 SOURCE_SECTIONS = ("actuators", "filters", "sensors")  # sections whose keys name signal sources
 
 # section of `env` -> plugin kind it holds, in the order the sections are built and run
@@ -57,6 +68,9 @@ class EnvSpec(Strict):
     info: dict[str, str] = Field(
         default_factory=dict, description="info key -> 'source.field' signal copied raw into every step's info"
     )
+    check_outputs: Literal["first", "always", "never"] = Field(
+        "first", description="when plugin outputs are checked against their declared spaces: each plugin's first "
+        "output, every step, or never")
 
 
 class MetricSpec(Strict):

@@ -47,7 +47,10 @@ class ExperimentEnv(gym.Env):
         return obs[0], unbatch_info(info)
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self._vec.step(np.asarray(action)[None])
+        action = np.asarray(action)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"an action must have shape {self.action_space.shape}, got {action.shape}")
+        obs, reward, terminated, truncated, info = self._vec.step(action[None])
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), unbatch_info(info)
 
     def set_parameter(self, path: str, value: Any) -> None:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from corl_inspect.strict_model import Strict
 
@@ -101,10 +101,19 @@ class EvaluationSpec(Strict):
 
 class TrainingSpec(Strict):
     timesteps: int = Field(gt=0, description="env steps per seed")
-    seeds: list[int] = Field(min_length=1)
+    seeds: list[int] = Field(min_length=1, description="each trained once: no seed twice")
     checkpoint_every: int = Field(gt=0, description="iterations between checkpoints (a final one is always kept)")
     keep_checkpoints: int = Field(gt=0, description="periodic checkpoints kept per seed")
     max_failures: int = Field(default=2, ge=0, description="times a seed whose process dies is restarted from its "
                               "last checkpoint before it is reported failed")
     evaluation: EvaluationSpec
     curricula: dict[str, CurriculumSpec] = Field(default_factory=dict, description="name -> curriculum")
+
+    @field_validator("seeds")
+    @classmethod
+    def _each_seed_once(cls, seeds: list[int]) -> list[int]:
+        twice = sorted({s for s in seeds if seeds.count(s) > 1})
+        if twice:
+            raise ValueError(f"seed{'s' if len(twice) > 1 else ''} {', '.join(map(str, twice))} given more than once; "
+                             "each seed is trained once")
+        return seeds

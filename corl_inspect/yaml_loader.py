@@ -4,7 +4,10 @@
 - `!include PATH` puts the content of another YAML file at that node.
 - A top-level `extends: PATH` (or a list of paths) starts from those files, merged in order,
   and lays this file over them. Paths are relative to the file that names them.
-- A later file or an override replaces values; mappings are merged key by key. An override's
+- A key given twice in one mapping is an error, naming both lines.
+- A later file or an override replaces values; mappings are merged key by key. Lists are
+  replaced, except a child file's `plugins:`, which adds to its bases' list. A `plugins:` entry
+  that is a file path (`*.py` or with a `/`) is relative to the file that lists it. An override's
   value may come from a file: `KEY=@PATH` (relative to the working folder).
 - `origins` remembers, for every key path, the file or override that gave it, so an error
   can name where a bad value came from.
@@ -42,8 +45,7 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
     if path in stack:
         chain = " -> ".join(_display(p) for p in (*stack, path))
         raise ExperimentError(f"include cycle: {chain}", file=_display(stack[-1]))
-    if not path.is_file():
-        raise ExperimentError("file not found", file=_display(stack[-1]) if stack else None, given=_display(path))
+    text = _text_of(path, stack)
     stack = (*stack, path)
     file = _display(path)
 
@@ -56,11 +58,15 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
         return data
 
     Loader.add_constructor("!include", include)
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping(file))
     try:
-        data = yaml.load(path.read_text(), Loader=Loader)  # noqa: S506 - SafeLoader subclass
+        data = yaml.load(text, Loader=Loader)  # noqa: S506 - SafeLoader subclass
     except yaml.YAMLError as exc:
         raise _yaml_error(exc, file) from None
-    data = {} if data is None else data
+    if data is None:
+        raise ExperimentError("the file is empty (an experiment needs at least name: and env:)", file=file)
+    if isinstance(data, dict) and "plugins" in data:
+        data["plugins"] = _plugin_paths(data["plugins"], path.parent)
     origins = {p: file for p in leaf_paths(data)}
     if isinstance(data, dict) and "extends" in data:
         bases = data.pop("extends")
@@ -73,8 +79,59 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
             base_data, base_origins = _read(path.parent / base, stack)
             merged, merged_origins = merge(merged, base_data, merged_origins, base_origins)
         origins = {p: o for p, o in origins.items() if p[:1] != ("extends",)}
+        inherited = merged.get("plugins") if isinstance(merged, dict) else None
         data, origins = merge(merged, data, merged_origins, origins)
+        if isinstance(inherited, list) and isinstance(data.get("plugins"), list):  # a child adds to its bases' list
+            data["plugins"] = [*inherited, *(m for m in data["plugins"] if m not in inherited)]
     return data, origins
+
+
+def _text_of(path: Path, stack: tuple[Path, ...]) -> str:
+    """The file's text, or one error naming it: missing, a folder, not UTF-8 text."""
+    named_by = _display(stack[-1]) if stack else None
+    if path.is_dir():
+        found = sorted(p.name for p in path.glob("*.yaml"))[:8]
+        raise ExperimentError("this is a folder, not an experiment file", file=named_by, given=_display(path),
+                              allowed="a YAML file" + (f", e.g. {', '.join(found)} in it" if found else ""))
+    if not path.is_file():
+        raise ExperimentError("file not found", file=named_by, given=_display(path))
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ExperimentError(f"not a text file: byte {exc.start} is not UTF-8", file=_display(path),
+                              allowed="a YAML text file") from None
+
+
+def _unique_mapping(file: str):
+    """A mapping constructor that refuses a key given twice, naming both lines."""
+
+    def construct(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
+        loader.flatten_mapping(node)
+        seen: dict[Any, str] = {}
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=True)
+            mark = key_node.start_mark
+            where = f"line {mark.line + 1}, column {mark.column + 1}"
+            if key in seen:
+                raise ExperimentError(f"the key {key!r} is given twice: at {seen[key]} and at {where}", file=file,
+                                      key=where, allowed="each key once per mapping")
+            seen[key] = where
+        return loader.construct_mapping(node, deep=True)
+
+    return construct
+
+
+def is_plugin_file(entry: str) -> bool:
+    """A `plugins:` entry naming a Python file (a path), not a module."""
+    return entry.endswith(".py") or "/" in entry
+
+
+def _plugin_paths(entries: Any, folder: Path) -> Any:
+    """`plugins:` with each file path made absolute, relative to the file that lists it, so the
+    resolved experiment names the same files wherever it is read."""
+    if not isinstance(entries, list):
+        return entries
+    return [str((folder / e).resolve()) if isinstance(e, str) and is_plugin_file(e) else e for e in entries]
 
 
 def leaf_paths(data: Any, prefix: tuple = ()) -> list[tuple]:

@@ -97,7 +97,8 @@ def test_an_observation_slice_computes_its_space_once_when_built(binary):
 def test_the_experiment_owns_its_derived_facts(binary):
     assert binary.outcomes == ("crash", "lost", "success", "timeout")
     assert binary.episode_columns == ("return", "length", "inspected_fraction", "points_inspected", "delta_v",
-                                      "duration")
+                                      "duration", "reward_observed_points", "reward_delta_v", "reward_crash")
+    assert binary.measure("reward_delta_v").label == "reward: delta_v"
     assert binary.reported_columns == ("inspected_fraction", "points_inspected", "delta_v", "duration", "return")
     measure = binary.measure("inspected_fraction")
     assert (measure.label, measure.scale) == ("inspected [%]", 100.0)

@@ -166,15 +166,23 @@ def test_episode_metrics_at_the_end_match_a_step_by_step_tally():
     env.reset(seed=3, options={"position": [70.0, 0, 0], "velocity": [0, 0, 0]})
     rng = np.random.default_rng(0)
     total_reward = total_dv = 0.0
+    term_sums: dict[str, float] = {}
     for step in range(1, 41):
         _, reward, term, trunc, info = env.step(rng.uniform(-0.2, 0.2, 3))
         total_reward += reward
         total_dv += info["delta_v"]
+        for key, value in info["reward_terms"].items():
+            term_sums[key] = term_sums.get(key, 0.0) + value
         assert ("episode" in info) == (term or trunc)
     episode = info["episode"]
-    assert episode["length"] == 40 and episode["duration"] == 400.0
-    assert episode["return"] == pytest.approx(total_reward) and episode["delta_v"] == pytest.approx(total_dv)
+    assert episode["l"] == 40 and episode["duration"] == 400.0  # gymnasium's r, l, t beside the metrics
+    assert episode["r"] == pytest.approx(total_reward) and episode["delta_v"] == pytest.approx(total_dv)
+    assert 0.0 <= episode["t"] < 60.0
     assert episode["inspected_fraction"] == info["inspected_fraction"]
+    # every reward term, summed over the episode under reward_<key>, without any YAML for it
+    assert set(term_sums) == {c.key for c in experiment.section("rewards")}
+    for key, total in term_sums.items():
+        assert episode[f"reward_{key}"] == pytest.approx(total)
 
 
 def test_first_episodes_are_the_same_starts_every_call(binary):

@@ -2,7 +2,7 @@
 
 Writes `RUN_DIR/eval/episodes.csv` (one row per seed and episode) and the summary
 (`summary.md`, `summary.json`): IQM with 95 % stratified-bootstrap intervals over seeds of each
-episode metric, and the outcome rates.
+episode metric, of each reward term's episode sum, and the outcome rates.
 """
 from __future__ import annotations
 
@@ -60,13 +60,16 @@ def summarise(experiment: Experiment, rows: list[dict[str, Any]], reps: int = 10
     episodes = sorted({r["episode"] for r in rows})
     index = {(r["seed"], r["episode"]): r for r in rows}
     metrics: dict[str, Any] = {}
-    for i, name in enumerate(experiment.episode_columns):
+    terms: dict[str, Any] = {}  # the reward terms' episode sums, in a table of their own
+    for i, name in enumerate(experiment.episode_columns):  # the bootstrap's seed: the column's place
         matrix = np.array([[index[(s, e)][name] for e in episodes] for s in seeds], dtype=float)
         measure = experiment.measure(name)
         estimate = iqm_interval(matrix, reps=reps, seed=i).scaled(measure.scale)
-        metrics[name] = {"label": measure.label, "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
+        table = terms if name in experiment.term_metrics else metrics
+        table[name] = {"label": measure.label, "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
     outcomes = experiment.outcomes
     rates = {o: float(np.mean([r["outcome"] == o for r in rows])) for o in outcomes}
     per_seed = {str(s): {o: float(np.mean([index[(s, e)]["outcome"] == o for e in episodes])) for o in outcomes}
                 for s in seeds}
-    return {"experiment": experiment.name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed}
+    return {"experiment": experiment.name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed,
+            "reward_terms": terms}

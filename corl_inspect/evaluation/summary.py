@@ -10,7 +10,7 @@ def summary_markdown(summary: dict[str, Any]) -> str:
 
 
 def summary_body(summary: dict[str, Any]) -> str:
-    """What the evaluation was, the IQM table and the outcome rates (Markdown, no title)."""
+    """What the evaluation was, the IQM table, the outcome rates and the reward terms (Markdown, no title)."""
     m = summary["metrics"]
     lines = [f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
              f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
@@ -21,7 +21,16 @@ def summary_body(summary: dict[str, Any]) -> str:
                 if len(summary["seeds"]) < 2 else "."), "",
              "| " + " | ".join(v["label"] for v in m.values()) + " |",
              "|" + "---|" * len(m),
-             "| " + " | ".join(f"{v['iqm']:.4g} [{v['ci95'][0]:.4g}, {v['ci95'][1]:.4g}]" for v in m.values()) + " |",
+             "| " + " | ".join(_cell(v) for v in m.values()) + " |",
              "", "| outcome | rate |", "|---|---|"]
     lines += [f"| {o} | {100 * r:.1f} % |" for o, r in summary["outcome_rates"].items()]
+    terms = summary.get("reward_terms", {})  # absent in summaries written before terms were logged
+    if terms:
+        lines += ["", "Reward terms, each summed over an episode (IQM [95 % CI]):", "",
+                  "| reward term | per episode |", "|---|---|"]
+        lines += [f"| {v['label'].removeprefix('reward: ')} | {_cell(v)} |" for v in terms.values()]
     return "\n".join(lines) + "\n"
+
+
+def _cell(value: dict[str, Any]) -> str:
+    return f"{value['iqm']:.4g} [{value['ci95'][0]:.4g}, {value['ci95'][1]:.4g}]"

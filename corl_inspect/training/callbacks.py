@@ -1,13 +1,15 @@
 """RLlib callback run in the env runners: each finished episode's metrics, logged by name.
 
-The env reports an ended episode's return, length and metrics in `info["episode"]` and its
-outcome in `info["outcome"]`; this logs their per-iteration means (`episode/<name>`,
+The env reports an ended episode's return, length and metrics in `info["episode"]` (gymnasium's
+`r`, `l` beside the metrics: `episodes.episode_columns` names them) and its outcome in
+`info["outcome"]`; this logs their per-iteration means (`episode/<column>`,
 `outcome/<name>` as rates) and, for each curriculum, the sum and count of its metric.
 """
 from __future__ import annotations
 
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
+from corl_inspect.episodes import episode_columns
 from corl_inspect.training.rllib_env import experiment_of
 
 
@@ -28,10 +30,11 @@ class EpisodeMetrics(RLlibCallback):
             return
         if self._outcomes is None:
             self._learn_experiment(env_runner)
-        for name, value in info["episode"].items():
+        columns = episode_columns(info["episode"])
+        for name, value in columns.items():
             metrics_logger.log_value(("episode", name), float(value), reduce="mean")
         for outcome in self._outcomes:
             metrics_logger.log_value(("outcome", outcome), float(info["outcome"] == outcome), reduce="mean")
         for name, metric in self._curricula.items():
-            metrics_logger.log_value(("curriculum_sums", name), float(info["episode"][metric]), reduce="sum")
+            metrics_logger.log_value(("curriculum_sums", name), float(columns[metric]), reduce="sum")
             metrics_logger.log_value(("curriculum_counts", name), 1.0, reduce="sum")

@@ -60,7 +60,8 @@ class InspectionCamera(Sensor):
     Outputs: points (E, N, 3) m (a read-only view of the chief's points), inspected (E, N) bool
     (valid until the next step), inspected_count (E,),
     inspected_fraction (E,), remaining (E,), and new_points (E,): points inspected since the
-    last reward, so the points seen at reset are paid with the first step's reward.
+    last reward; a start pays no reward, so the points seen at reset are paid with the first
+    step's (at the start itself new_points is the count seen at reset).
     """
 
     name = "inspection_camera"
@@ -110,7 +111,7 @@ class InspectionCamera(Sensor):
         candidates &= binary_lit(self._points, sun_dirs, self._radius, self._sun_distance)
         self._inspected |= self.usable(positions, sun_dirs, candidates)
         count = self._inspected.sum(axis=1).astype(np.float64)
-        new_points = count - self._rewarded_count
+        new_points = np.where(started, count, count - self._rewarded_count)  # a start: none paid yet
         self._rewarded_count = np.where(started, 0.0, count)
         n = len(self._points)
         return {
