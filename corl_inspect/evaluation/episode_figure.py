@@ -2,7 +2,7 @@
 
 Figure: the 3-D path around the origin coloured by time (cyan at the start), the light
 direction, points done (green) or not (red) at the end; over time the progress in %, position,
-velocity and actions, and each safety filter's interventions (the steps it changed the command). Animation: the path growing, points changing colour, the light turning.
+velocity and actions (each held from its step to the next), and each safety filter's interventions (the steps it changed the command). Animation: the path growing, points changing colour, the light turning.
 """
 from __future__ import annotations
 
@@ -57,31 +57,53 @@ def _flags(ax, time: np.ndarray, flags: np.ndarray, label: str) -> None:
     ax.text(0.01, 0.8, f"{int(flags[1:].sum())} of {len(flags) - 1} steps", transform=ax.transAxes, fontsize=7)
 
 
+def _held(time: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Actions as held: action k from frame k to frame k+1 (a step plot); the last frame has no
+    action of its own, so the one before it is drawn up to the end."""
+    if len(actions) < 2:
+        return time, actions
+    return time, np.concatenate([actions[:-1], actions[-2:-1]])
+
+
 def episode_figure(r: EpisodeRecord, path: Path, title: str) -> Path:
-    fig = plt.figure(figsize=(14, 7.5))
-    ax3d = fig.add_subplot(1, 2, 1, projection="3d")
-    _scene(ax3d, r, len(r.position) - 1)
-    ax3d.set_title(f"{title}\nepisode {r.episode}: {r.outcome} (orange: light at the end)")
+    fig = draw_episode(r, title)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def draw_episode(r: EpisodeRecord, title: str) -> plt.Figure:
+    """The episode figure: the 3-D scene on the left, one panel per time series on the right."""
     series = [("inspected [%]", None if r.progress is None else r.progress[:, None] * 100),
               ("position [m]", r.position), ("velocity [m/s]", r.velocity), ("action", r.actions)]
     series = [(label, data) for label, data in series if data is not None]
     rows = len(series) + len(r.interventions)
+    fig = plt.figure(figsize=(15, max(7.5, 1.9 * rows + 1.0)))
+    grid = fig.add_gridspec(rows, 2, width_ratios=(1.15, 1.0), left=0.02, right=0.98, bottom=0.07, top=0.90,
+                            wspace=0.18, hspace=0.35)
+    ax3d = fig.add_subplot(grid[:, 0], projection="3d")
+    _scene(ax3d, r, len(r.position) - 1)
+    ax3d.set_zlabel("z [m]", labelpad=2)
+    fig.suptitle(f"{title}: episode {r.episode}, {r.outcome} (orange: light at the end)", y=0.97)
+    first = None
     for k, (label, data) in enumerate(series):
-        ax = fig.add_subplot(rows, 2, 2 * k + 2)
-        for j in range(data.shape[1]):
-            ax.plot(r.time, data[:, j], lw=1, label=AXES[j] if data.shape[1] == 3 else None)
+        ax = fig.add_subplot(grid[k, 1], sharex=first)
+        first = first or ax
+        time, values = _held(r.time, data) if label == "action" else (r.time, data)
+        for j in range(values.shape[1]):
+            ax.plot(time, values[:, j], lw=1, label=AXES[j] if values.shape[1] == 3 else None,
+                    drawstyle="steps-post" if label == "action" else "default")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        if data.shape[1] == 3:
+        if values.shape[1] == 3:
             ax.legend(loc="upper right", fontsize=7, ncol=3)
     for k, (key, flags) in enumerate(r.interventions.items(), start=len(series)):
-        ax = fig.add_subplot(rows, 2, 2 * k + 2)
-        _flags(ax, r.time, flags, f"{key} intervened")
+        ax = fig.add_subplot(grid[k, 1], sharex=first)
+        _flags(ax, r.time, flags, f"{key}\nintervened")
+    for ax in fig.axes[1:-1]:
+        ax.tick_params(labelbottom=False)
     fig.axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def episode_animation(r: EpisodeRecord, folder: Path, stem: str, frames: int = 60) -> list[Path]:
