@@ -15,6 +15,8 @@ def as_experiment(experiment: ExperimentLike) -> Experiment:
     return experiment if isinstance(experiment, Experiment) else load_experiment(experiment)
 
 
-def make_env(experiment: ExperimentLike, num_envs: int = 1, seed: int | None = None) -> ExperimentVectorEnv:
-    """The experiment's environment as a vector env of `num_envs` copies."""
-    return ExperimentVectorEnv(as_experiment(experiment), num_envs=num_envs, seed=seed)
+def make_env(experiment: ExperimentLike, num_envs: int = 1, seed: int | None = None,
+             info: str = "full") -> ExperimentVectorEnv:
+    """The experiment's environment as a vector env of `num_envs` copies (`info="episode"`: only
+    outcomes and finished episodes in info, what a trainer reads)."""
+    return ExperimentVectorEnv(as_experiment(experiment), num_envs=num_envs, seed=seed, info=info)

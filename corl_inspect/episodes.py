@@ -56,6 +56,21 @@ class EpisodeAccumulator:
         return out
 
 
+    def restart(self, mask: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
+        """Begin anew in the copies `mask` only, from this step's values; the other copies'
+        episodes are left exactly as they are (a same-step restart, `Pipeline.restart`)."""
+        now = time.perf_counter()
+        self.returns = np.where(mask, 0.0, self.returns)
+        self.lengths = np.where(mask, 0, self.lengths)
+        self.started_at = np.where(mask, now, self.started_at)
+        out = {"r": self.returns, "l": self.lengths, WALL_TIME_KEY: np.round(now - self.started_at, 6)}
+        for name, (key, reduce) in self.metrics.items():
+            start = 0.0 if reduce in ("sum", "mean") else np.asarray(info[key], dtype=float)
+            self.values[name] = np.where(mask, start, self.values[name])
+            out[name] = self.values[name] / np.maximum(self.lengths, 1) if reduce == "mean" else self.values[name]
+        return out
+
+
 def episode_columns(episode: Mapping[str, Any]) -> dict[str, Any]:
     """An `info["episode"]` entry (one copy's values, masks dropped) by its column names:
     `r` and `l` as return and length, the wall time left out, the metrics as they are."""

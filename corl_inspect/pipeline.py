@@ -6,7 +6,11 @@
 
 Autoreset is gymnasium's NEXT_STEP mode: the step after a copy's episode ended resets that copy
 (its action is ignored, its reward is 0, it is neither terminated nor truncated), so `reset` and
-the restart of a copy run through the same stages.
+the restart of a copy run through the same stages. `restart(mask)` restarts copies at once
+instead (same-step autoreset, what Stable-Baselines3 expects: `corl_inspect.sb3`): the sensors
+and observation slices then run a second time in that step, for the other copies at an
+unchanged state, which leaves their memory as it was (the Sensor contract); dones and rewards
+do not run.
 """
 from __future__ import annotations
 
@@ -83,6 +87,25 @@ class Pipeline:
         self.steps[:] = 0
         obs, _, _, _, info = self._after_motion(started, signals)
         return obs, info
+
+    def restart(self, mask: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start a new episode now in the copies `mask` (those whose episode ended this step),
+        leaving the others as they are. Returns (obs, info) whose `mask` rows are the new
+        episodes' first (the other rows: use the step's). The next `step` moves every copy."""
+        if not mask.any():
+            raise ValueError("restart needs at least one copy to restart")
+        signals = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
+        self._filter(signals, idle=True)
+        self.simulator.reset(mask, rng, None)
+        self.steps[mask] = 0
+        self.needs_reset = self.needs_reset & ~mask
+        self._measure(signals, mask)
+        quiet = np.zeros(self.num_envs, dtype=bool)
+        signals["dones"] = {d.key: quiet for d in self.dones}  # nothing ends, nothing is paid, at a start
+        terms = {r.key: np.zeros(self.num_envs) for r in self.rewards}
+        obs = self._observation(signals)
+        return obs, self._info(signals, mask, np.zeros(self.num_envs), terms, np.zeros(self.num_envs, np.int64),
+                               restart=True)
 
     def step(self, actions: np.ndarray, rng: np.random.Generator):
         """Advance every copy one step; copies whose episode ended last step restart instead."""
@@ -215,7 +238,7 @@ class Pipeline:
                                  f"a plugin computed a non-finite value")
 
     def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
-              code: np.ndarray) -> dict[str, Any]:
+              code: np.ndarray, restart: bool = False) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
         step an episode ends (only then), `episode` (masked to the copies that ended) holds gymnasium's
         `r`, `l`, `t` and the experiment's metrics (`episodes`)."""
@@ -229,7 +252,8 @@ class Pipeline:
             info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
-        episode = self.episodes.add(started, reward, raw | {reward_term_info(k): v for k, v in terms.items()})
+        raw_terms = raw | {reward_term_info(k): v for k, v in terms.items()}
+        episode = self.episodes.restart(started, raw_terms) if restart else self.episodes.add(started, reward, raw_terms)
         if ended.any():  # as gymnasium's RecordEpisodeStatistics: present only on a step an episode ended
             info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
             info["_episode"] = ended

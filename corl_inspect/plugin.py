@@ -177,7 +177,15 @@ class Filter(Plugin):
 
 
 class Sensor(Plugin):
-    """Measures the simulation; may hold per-copy memory (cleared where a copy restarts)."""
+    """Measures the simulation; may hold per-copy memory (cleared where a copy restarts).
+
+    Measured a second time at an unchanged state, a sensor must leave the memory of the copies
+    that did not start as it was (what it reports for them then is not used): a same-step
+    restart (`Pipeline.restart`, the Stable-Baselines3 adapter) measures every copy again in a
+    step where some restart. A function of the state, or a set that only grows with what is
+    seen, is that; a memory that adds something on every call is not (count steps from
+    `signals["episode"]["step"]` instead).
+    """
 
     kind = "sensor"
 

@@ -12,19 +12,19 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.vector_env import ExperimentVectorEnv
 
 
-def unbatch_info(info: dict[str, Any]) -> dict[str, Any]:
-    """Copy 0 of a vector-layout info: masks dropped (with what they mask out), arrays of one
-    element made scalars."""
+def unbatch_info(info: dict[str, Any], copy: int = 0) -> dict[str, Any]:
+    """One copy of a vector-layout info: masks dropped (with what they mask out), a copy's
+    scalars as Python numbers."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        if key[0] == "_" or ("_" + key in info and not info["_" + key][0]):
+        if key[0] == "_" or ("_" + key in info and not info["_" + key][copy]):
             continue  # masks, and values absent for this copy
         if type(value) is dict:
-            out[key] = unbatch_info(value)
+            out[key] = unbatch_info(value, copy)
         elif value.ndim == 1:
-            out[key] = value[0].item()
+            out[key] = value[copy].item()
         else:
-            out[key] = value[0]
+            out[key] = value[copy]
     return out
 
 

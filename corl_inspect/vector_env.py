@@ -48,6 +48,12 @@ class ExperimentVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         return self.pipeline.step(actions, self._rng)
 
+    def restart(self, mask: np.ndarray):
+        """Restart the copies `mask` now, without waiting for the next step (same-step autoreset,
+        e.g. for Stable-Baselines3: `corl_inspect.sb3`). Returns (obs, info); only the rows of
+        `mask` are new."""
+        return self.pipeline.restart(np.asarray(mask, dtype=bool), self._rng)
+
     def set_parameter(self, path: str, value: Any) -> None:
         self.pipeline.set_parameter(path, value)
 
