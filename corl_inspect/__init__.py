@@ -10,7 +10,8 @@ from corl_inspect.vector_env import ExperimentVectorEnv
 
 GYM_ID = "corl_inspect/Inspection-v0"
 if GYM_ID not in _gym_registry:
-    register(id=GYM_ID, entry_point="corl_inspect.single_env:ExperimentEnv")
+    # gymnasium.make: one copy; gymnasium.make_vec(..., vectorization_mode="vector_entry_point"): the batched env
+    register(id=GYM_ID, entry_point="corl_inspect.single_env:ExperimentEnv", vector_entry_point="corl_inspect.api:make_env")
 
 __all__ = [
     "Experiment",

@@ -57,6 +57,16 @@ def _check_reads(component: Component, context: BuildContext, experiment: Experi
         _check_signal(ref, [*component.path.split("."), param], context, experiment)
 
 
+def _boxes(declared: dict, component: Component, experiment: Experiment) -> dict[str, spaces.Box]:
+    """A plugin's declared fields: each a gymnasium Box (signals are arrays of numbers)."""
+    for field, space in declared.items():
+        if not isinstance(space, spaces.Box):
+            raise experiment.error([*component.path.split("."), "plugin"],
+                                   f"{component.plugin.name} declares {field!r} as {type(space).__name__}",
+                                   allowed="gymnasium.spaces.Box for every field (a flag: Box(0, 1, shape, bool))")
+    return declared
+
+
 def _filter_spaces(plugin, component: Component, context: BuildContext, experiment: Experiment):
     """A filter guards controls that actuators provide, and publishes them with its two fields."""
     provided = {name: (source, space) for source in (c.key for c in experiment.section("actuators"))
@@ -91,11 +101,13 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
             _check_reads(component, context, experiment)
             plugin = _build(component, context, experiment)
             if section == "actuators":
-                context.signal_spaces[component.key] = plugin.control_spaces()
+                context.signal_spaces[component.key] = _boxes(plugin.control_spaces(), component, experiment)
             elif section == "filters":
                 context.signal_spaces[component.key] = _filter_spaces(plugin, component, context, experiment)
             elif section == "sensors":
-                context.signal_spaces[component.key] = plugin.output_spaces()
+                context.signal_spaces[component.key] = _boxes(plugin.output_spaces(), component, experiment)
+            elif section == "observation":
+                _boxes({"space()": plugin.space()}, component, experiment)
             sections[section].append(KeyedPlugin(component.key, plugin))
         if section == "dones":
             context.signal_spaces["dones"] = {d.key: FLAG_SPACE for d in sections["dones"]}
@@ -106,7 +118,7 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
         raise experiment.error(["env", "actuators"], f"the simulator needs controls no actuator provides: {missing}",
                                allowed=", ".join(sorted(provided)) or "none")
     info = {name: _check_signal(ref, ["env", "info", name], context, experiment) for name, ref in experiment.info.items()}
-    files = {c.path.removeprefix("env."): origin_of(experiment.origins, tuple(c.path.split(".")))
-             for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}
+    files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
+             for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
     return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
                     experiment.check_outputs, files)

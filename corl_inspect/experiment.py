@@ -18,7 +18,7 @@ from corl_inspect.errors import ExperimentError, key_path
 from corl_inspect.plugin import Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import (
-    IDENTIFIER, RESERVED_SOURCES, SECTION_KINDS, SOURCE_SECTIONS, ExperimentSpec, MetricSpec, ReportSpec,
+    IDENTIFIER, RESERVED_INFO, RESERVED_METRICS, RESERVED_SOURCES, SECTION_KINDS, SOURCE_SECTIONS, ExperimentSpec, MetricSpec, ReportSpec,
     reward_term_info, reward_term_metric, split_parameter_path,
 )
 from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
@@ -180,8 +180,8 @@ def _validation_error(exc: ValidationError, prefix: tuple, origins: Origins, mod
         details["given"] = first.get("input")
     if first["type"] == "extra_forbidden" and model is not None:
         section = _model_at(model, tuple(first["loc"][:-1])) or model  # the mapping the unknown key sits in
-        details["allowed"] = "keys " + ", ".join((["plugin"] if prefix[:1] == ("env",) else [])
-                                                 + list(section.model_fields))
+        plugin_level = prefix[:1] == ("env",) and section is model  # a component's own keys: `plugin` too
+        details["allowed"] = "keys " + ", ".join((["plugin"] if plugin_level else []) + list(section.model_fields))
     more = len(exc.errors()) - 1
     problem = first["msg"] + (f" (and {more} more problem{'s' if more > 1 else ''})" if more else "")
     return ExperimentError(problem, file=origin_of(origins, loc), key=key_path(loc), **details)
@@ -261,7 +261,10 @@ def read_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origi
         spec = ExperimentSpec.model_validate(data)
     except ValidationError as exc:
         raise _validation_error(exc, (), origins, ExperimentSpec) from None
-    registry = Registry.from_modules(spec.plugins)
+    try:
+        registry = Registry.from_modules(spec.plugins)
+    except ExperimentError as exc:
+        raise exc.located(origin_of(origins, ("plugins",))) from None
     env = spec.env
     components: dict[str, tuple[Component, ...]] = {
         "simulator": (_component("simulator", "simulator", env.simulator, registry, origins),)
@@ -271,6 +274,8 @@ def read_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origi
         components[section] = tuple(_component(section, k, v, registry, origins) for k, v in entries.items())
     _check_unique_sources(components, origins)
     info, metrics = dict(env.info), dict(spec.metrics)
+    _check_reserved(info, RESERVED_INFO, ("env", "info"), "the env writes this info key itself", origins)
+    _check_reserved(metrics, RESERVED_METRICS, ("metrics",), "every episode row has a column of this name", origins)
     terms = {reward_term_info(c.key) for c in components["rewards"]}
     for name, metric in metrics.items():
         if metric.info not in info and metric.info not in terms:
@@ -279,7 +284,7 @@ def read_experiment(paths: Source, overrides: Sequence[str] = (), origins: Origi
                                   given=metric.info, allowed=", ".join([*info, *sorted(terms)]) or "none")
     for component in components["filters"]:
         _add_filter_logs(component, info, metrics, origins)
-    term_metrics = _reward_term_logs(components["rewards"], metrics, origins)
+    term_metrics = _reward_term_logs(components["rewards"], metrics, spec.metrics, origins)
     return Experiment(spec.name, data, origins, registry, components, info, metrics, term_metrics,
                       env.check_outputs, spec.algorithm, spec.training, spec.report)
 
@@ -295,16 +300,28 @@ def _check_unique_sources(components: Mapping[str, tuple[Component, ...]], origi
             seen[c.key] = c.path
 
 
-def _reward_term_logs(rewards: tuple[Component, ...], metrics: Mapping[str, MetricSpec],
+def _check_reserved(table: Mapping[str, Any], reserved: Sequence[str], where: tuple, problem: str,
+                    origins: Origins) -> None:
+    for name in table:
+        if name in reserved or name.startswith("_"):
+            raise ExperimentError(problem, file=origin_of(origins, (*where, name)), key=key_path((*where, name)),
+                                  given=name, allowed=f"a name not starting with _ and other than {', '.join(reserved)}")
+
+
+def _reward_term_logs(rewards: tuple[Component, ...], metrics: Mapping[str, MetricSpec], own: Mapping[str, Any],
                       origins: Origins) -> dict[str, MetricSpec]:
-    """Every reward term's per-episode sum, as the metric `reward_<key>`."""
-    out = {reward_term_metric(c.key): MetricSpec(info=reward_term_info(c.key), reduce="sum", label=f"reward: {c.key}")
-           for c in rewards}
-    clash = [n for n in out if n in metrics]
-    if clash:
-        raise ExperimentError("each reward term's episode sum is logged under this name", file=origin_of(
-            origins, ("metrics", clash[0])), key=f"metrics.{clash[0]}", given=clash[0],
-            allowed=f"a name other than {', '.join(out)}")
+    """Every reward term's per-episode sum, as the metric `reward_<key>` (`own`: the file's
+    metrics, `metrics` with the filters' added)."""
+    out = {}
+    for c in rewards:
+        name = reward_term_metric(c.key)
+        if name in metrics:  # blame the file's metric of that name, else the reward (a filter's metric clashes)
+            loc = ("metrics", name) if name in own else ("env", "rewards", c.key)
+            raise ExperimentError(f"the reward term {c.key!r} is summed per episode as {name!r}, a name already "
+                                  "taken" + ("" if name in own else " by a filter's metric"),
+                                  file=origin_of(origins, loc), key=key_path(loc), given=name,
+                                  allowed="another metric name or reward key")
+        out[name] = MetricSpec(info=reward_term_info(c.key), reduce="sum", label=f"reward: {c.key}")
     return out
 
 

@@ -40,7 +40,7 @@ class OutputChecks:
         """A dict of (E, ...) arrays, one per declared field."""
         if not self.due(where):
             return
-        name = self._named(where, plugin)
+        name = self.named(where, plugin)
         if not isinstance(out, Mapping):
             raise PluginOutputError(f"{name} returned {type(out).__name__}, not a dict of its fields "
                                     f"({', '.join(declared)})")
@@ -55,7 +55,7 @@ class OutputChecks:
     def array(self, where: str, plugin: object, out: object, space: spaces.Box) -> None:
         """One (E, *space.shape) array (an observation slice)."""
         if self.due(where):
-            _check_array(self._named(where, plugin), out, (self.num_envs, *space.shape), space)
+            _check_array(self.named(where, plugin), out, (self.num_envs, *space.shape), space)
 
     def flags(self, where: str, plugin: object, out: object) -> None:
         """A done's (E,) booleans."""
@@ -63,7 +63,7 @@ class OutputChecks:
             return
         value = np.asarray(out)
         if value.shape != (self.num_envs,) or value.dtype != bool:
-            raise PluginOutputError(f"{self._named(where, plugin)} returned {_described(value)}; a done returns "
+            raise PluginOutputError(f"{self.named(where, plugin)} returned {_described(value)}; a done returns "
                                     f"({self.num_envs},) bool, one flag per copy")
 
     def values(self, where: str, plugin: object, out: object) -> None:
@@ -72,7 +72,7 @@ class OutputChecks:
             return
         value = np.asarray(out)
         if value.shape != (self.num_envs,) or value.dtype.kind not in "fiu":
-            raise PluginOutputError(f"{self._named(where, plugin)} returned {_described(value)}; a reward returns "
+            raise PluginOutputError(f"{self.named(where, plugin)} returned {_described(value)}; a reward returns "
                                     f"({self.num_envs},) floats, one per copy")
 
 
@@ -81,10 +81,10 @@ class OutputChecks:
         for key, value in terms.items():
             bad = np.flatnonzero(~np.isfinite(value))
             if bad.size:
-                raise PluginOutputError(f"{self._named('rewards.' + key, plugins[key])} returned a non-finite "
-                                        f"reward ({value[bad[0]]!r}) in copies {bad[:8].tolist()}")
+                raise PluginOutputError(f"{self.named('rewards.' + key, plugins[key])} returned a non-finite "
+                                        f"reward ({float(value[bad[0]])}) in copies {bad[:8].tolist()}")
 
-    def _named(self, where: str, plugin: object) -> str:
+    def named(self, where: str, plugin: object) -> str:
         """'experiments/x.yaml: env.sensors.camera (plugin 'inspection_camera')'."""
         file = self.files.get(where)
         return (f"{file}: " if file else "") + f"env.{where} (plugin {getattr(plugin, 'name', type(plugin).__name__)!r})"
@@ -109,5 +109,5 @@ def _check_array(name: str, out: object, shape: tuple[int, ...], space: spaces.B
         outside = (value < low) | (value > high)
         if outside.any():
             at = np.argwhere(outside)[0]
-            raise PluginOutputError(f"{name} is {value[tuple(at)]!r} in copy {at[0]}, outside its declared bounds "
+            raise PluginOutputError(f"{name} is {value[tuple(at)].item()} in copy {at[0]}, outside its declared bounds "
                                     f"[{low[tuple(at[1:])]}, {high[tuple(at[1:])]}]")

@@ -9,8 +9,9 @@ Autoreset is gymnasium's NEXT_STEP mode: the step after a copy's episode ended r
 the restart of a copy run through the same stages. `restart(mask)` restarts copies at once
 instead (same-step autoreset, what Stable-Baselines3 expects: `corl_inspect.sb3`): the sensors
 and observation slices then run a second time in that step, for the other copies at an
-unchanged state, which leaves their memory as it was (the Sensor contract); dones and rewards
-do not run.
+unchanged state, which leaves their memory as it was (the Sensor contract); actuators, filters,
+dones and rewards do not run (the restarted copies' actuator and filter signals are those of
+the step that ended their episode).
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from corl_inspect.episodes import EpisodeAccumulator
-from corl_inspect.errors import ExperimentError
+from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
 from corl_inspect.plugin import Plugin, Signals, SignalSpaces, Simulator
 from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
@@ -94,8 +95,9 @@ class Pipeline:
         episodes' first (the other rows: use the step's). The next `step` moves every copy."""
         if not mask.any():
             raise ValueError("restart needs at least one copy to restart")
-        signals = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
-        self._filter(signals, idle=True)
+        # actuators and filters do not run (their memory stays the other copies'): their signals
+        # are this step's, for every copy
+        signals = {p.key: self.last_signals[p.key] for p in (*self.actuators, *self.filters)}
         self.simulator.reset(mask, rng, None)
         self.steps[mask] = 0
         self.needs_reset = self.needs_reset & ~mask
@@ -194,7 +196,7 @@ class Pipeline:
         for d in self.dones:
             flag = d.plugin.check(signals)
             self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            flags[d.key] = flag & running
+            flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
         signals["dones"] = flags
         return flags
 
@@ -232,10 +234,10 @@ class Pipeline:
 
     def _refuse_non_finite(self, obs: np.ndarray) -> None:
         bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
-        part = self.observations[int(np.searchsorted(self._observation_edges, bad_columns[0], side="right"))].key
+        part = self.observations[int(np.searchsorted(self._observation_edges, bad_columns[0], side="right"))]
         copies = np.flatnonzero(~np.isfinite(obs).all(axis=1))
-        raise FloatingPointError(f"observation slice {part!r} is NaN or inf in copies {copies[:8].tolist()}: "
-                                 f"a plugin computed a non-finite value")
+        raise PluginOutputError(f"{self.checks.named('observation.' + part.key, part.plugin)} is NaN or inf (as "
+                                f"float32) in copies {copies[:8].tolist()}: the slice computed a non-finite value")
 
     def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
               code: np.ndarray, restart: bool = False) -> dict[str, Any]:
@@ -254,8 +256,8 @@ class Pipeline:
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
         raw_terms = raw | {reward_term_info(k): v for k, v in terms.items()}
         episode = self.episodes.restart(started, raw_terms) if restart else self.episodes.add(started, reward, raw_terms)
-        if ended.any():  # as gymnasium's RecordEpisodeStatistics: present only on a step an episode ended
-            info["episode"] = {**episode, **{"_" + k: ended for k in episode}}
+        if ended.any():  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
+            info["episode"] = {**{k: np.where(ended, v, 0) for k, v in episode.items()}, **{"_" + k: ended for k in episode}}
             info["_episode"] = ended
         return info
 

@@ -20,41 +20,63 @@ from types import MappingProxyType, ModuleType
 from typing import Iterable, Mapping
 
 from corl_inspect.errors import ExperimentError
-from corl_inspect.plugin import PLUGIN_KINDS, Plugin
+from corl_inspect.plugin import PLUGIN_KINDS, Params, Plugin
 from corl_inspect.yaml_loader import is_plugin_file
 
 ENTRY_POINT_GROUP = "corl_inspect.plugins"
+FILE_MODULE_PREFIX = "corl_inspect_plugin_file_"  # the module names plugin files are imported under
 BUILTIN_MODULES = ("corl_inspect.builtin_plugins",)
 
 
 def _import_file(path: str) -> ModuleType:
     """A plugin module given as a file: imported once per process under a name made from its path
-    (so two files of the same name do not collide), without touching sys.path."""
+    (so two files of the same name do not collide); while it runs, its folder is on sys.path."""
     file = Path(path)
-    name = "corl_inspect_plugin_file_" + hashlib.sha1(str(file).encode()).hexdigest()[:12] + "_" + file.stem
+    name = FILE_MODULE_PREFIX + hashlib.sha1(str(file).encode()).hexdigest()[:12] + "_" + file.stem
     if name in sys.modules:
         return sys.modules[name]
     if not file.is_file():
         raise ExperimentError("plugin file not found", key="plugins", given=path,
-                              allowed="a module name, or a .py file relative to the experiment file that lists it")
+                              allowed="a module name, or a .py file relative to the experiment file that lists it "
+                              "(to the working folder in --set plugins=[...])")
     spec = importlib.util.spec_from_file_location(name, file)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
+    sys.path.insert(0, str(file.parent))  # as for a script: modules beside it are importable from it
     try:
         spec.loader.exec_module(module)
     except BaseException:
         del sys.modules[name]
         raise
+    finally:
+        sys.path.remove(str(file.parent))
     return module
 
 
+def _source(plugin: type) -> str:
+    """Where a plugin class comes from: its file for a plugin file, else its module."""
+    module = sys.modules.get(plugin.__module__)
+    file = getattr(module, "__file__", None)
+    return f"{file}: {plugin.__name__}" if plugin.__module__.startswith(FILE_MODULE_PREFIX) and file else \
+        f"{plugin.__module__}.{plugin.__name__}"
+
+
 def _module_plugins(module_name: str) -> tuple[type[Plugin], ...]:
+    as_file = is_plugin_file(module_name)
     try:
-        module = _import_file(module_name) if is_plugin_file(module_name) else importlib.import_module(module_name)
-    except ImportError as exc:
+        module = _import_file(module_name) if as_file else importlib.import_module(module_name)
+    except ExperimentError:
+        raise
+    except ModuleNotFoundError as exc:
+        listed = not as_file and exc.name is not None and module_name.startswith(exc.name)
         hint = ("; a module outside the package must be on the import path (PYTHONPATH), or name its file: "
-                "plugins: [path/to/module.py]") if isinstance(exc, ModuleNotFoundError) else ""
+                "plugins: [path/to/module.py]") if listed else f"; the plugin module imports {exc.name!r}, which is " \
+            "not installed (a module beside a plugin file is importable from it)"
         raise ExperimentError(f"cannot import plugin module: {exc}{hint}", key="plugins", given=module_name) from exc
+    except Exception as exc:  # a syntax error or an exception raised while the module runs
+        where = f" (line {exc.lineno})" if isinstance(exc, SyntaxError) and exc.lineno else ""
+        raise ExperimentError(f"the plugin module failed to import: {type(exc).__name__}: {exc}{where}", key="plugins",
+                              given=module_name) from exc
     found = getattr(module, "PLUGINS", None)
     if found is None:
         raise ExperimentError(
@@ -101,11 +123,17 @@ class Registry:
                         key="plugins", given=f"{module_name}.{plugin.__name__}",
                         allowed=f"a class defining every method of corl_inspect.plugin.{base}",
                     )
+                if not (isinstance(plugin.Params, type) and issubclass(plugin.Params, Params)):
+                    raise ExperimentError(
+                        f"{plugin.kind} plugin {plugin.name!r}: its Params does not derive from corl_inspect.plugin.Params",
+                        key="plugins", given=f"{_source(plugin)}: {plugin.Params!r}",
+                        allowed="class MyParams(corl_inspect.plugin.Params): unknown keys are then refused, values frozen",
+                    )
                 key = (plugin.kind, plugin.name)
                 if key in classes and classes[key] is not plugin:
                     raise ExperimentError(
                         f"two {plugin.kind} plugins are named {plugin.name!r}",
-                        key="plugins", given=f"{classes[key].__module__} and {plugin.__module__}",
+                        key="plugins", given=f"{_source(classes[key])} and {_source(plugin)}",
                     )
                 classes[key] = plugin
         return cls(MappingProxyType(classes))

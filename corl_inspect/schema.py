@@ -16,6 +16,10 @@ from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
+RESERVED_INFO = ("episode", "outcome", "episode_step", "reward_terms")  # keys the env writes into info itself
+# names an episode's row already has: gymnasium's r, l, t, the columns return and length, and
+# what a rollout or evaluation row adds (copy, outcome, seed, episode, checkpoint)
+RESERVED_METRICS = ("r", "l", "t", "return", "length", "copy", "outcome", "seed", "episode", "checkpoint")
 REWARD_TERMS = "reward_terms"  # info key of each step's reward terms by key; `reward_terms.<key>` for a metric
 
 

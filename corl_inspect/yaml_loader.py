@@ -6,8 +6,9 @@
   and lays this file over them. Paths are relative to the file that names them.
 - A key given twice in one mapping is an error, naming both lines.
 - A later file or an override replaces values; mappings are merged key by key. Lists are
-  replaced, except a child file's `plugins:`, which adds to its bases' list. A `plugins:` entry
-  that is a file path (`*.py` or with a `/`) is relative to the file that lists it. An override's
+  replaced, except `plugins:`, which a child file (or a later file on the command line) adds to.
+  A `plugins:` entry that is a file path (`*.py` or with a `/`) is relative to the file that lists
+  it (to the working folder in `--set plugins=[...]`, which replaces the list). An override's
   value may come from a file: `KEY=@PATH` (relative to the working folder).
 - `origins` remembers, for every key path, the file or override that gave it, so an error
   can name where a bad value came from.
@@ -76,13 +77,24 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
         merged: Any = {}
         merged_origins: Origins = {}
         for base in bases:
-            base_data, base_origins = _read(path.parent / base, stack)
-            merged, merged_origins = merge(merged, base_data, merged_origins, base_origins)
+            base_path = path.parent / base
+            base_data, base_origins = _read(base_path, stack)
+            if not isinstance(base_data, dict):
+                raise ExperimentError("an extended file must hold a mapping", file=_display(base_path.resolve()),
+                                      given=type(base_data).__name__, allowed=f"keys, as {file} has")
+            merged, merged_origins = _merge_files(merged, base_data, merged_origins, base_origins)
         origins = {p: o for p, o in origins.items() if p[:1] != ("extends",)}
-        inherited = merged.get("plugins") if isinstance(merged, dict) else None
-        data, origins = merge(merged, data, merged_origins, origins)
-        if isinstance(inherited, list) and isinstance(data.get("plugins"), list):  # a child adds to its bases' list
-            data["plugins"] = [*inherited, *(m for m in data["plugins"] if m not in inherited)]
+        data, origins = _merge_files(merged, data, merged_origins, origins)
+    return data, origins
+
+
+def _merge_files(base: dict, overlay: Any, base_origins: Origins, overlay_origins: Origins) -> tuple[Any, Origins]:
+    """One file laid over another (an extended one, or an earlier one on the command line):
+    `merge`, except that the overlay's `plugins:` adds to the base's list."""
+    inherited = base.get("plugins") if isinstance(base, dict) else None
+    data, origins = merge(base, overlay, base_origins, overlay_origins)
+    if isinstance(inherited, list) and isinstance(data, dict) and isinstance(data.get("plugins"), list):
+        data["plugins"] = [*inherited, *(m for m in data["plugins"] if m not in inherited)]
     return data, origins
 
 
@@ -106,9 +118,10 @@ def _unique_mapping(file: str):
     """A mapping constructor that refuses a key given twice, naming both lines."""
 
     def construct(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict:
-        loader.flatten_mapping(node)
         seen: dict[Any, str] = {}
-        for key_node, _ in node.value:
+        for key_node, _ in node.value:  # the keys written here; those a `<<:` merge brings may be overridden
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
             key = loader.construct_object(key_node, deep=True)
             mark = key_node.start_mark
             where = f"line {mark.line + 1}, column {mark.column + 1}"
@@ -116,6 +129,7 @@ def _unique_mapping(file: str):
                 raise ExperimentError(f"the key {key!r} is given twice: at {seen[key]} and at {where}", file=file,
                                       key=where, allowed="each key once per mapping")
             seen[key] = where
+        loader.flatten_mapping(node)
         return loader.construct_mapping(node, deep=True)
 
     return construct
@@ -172,6 +186,9 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     if raw.strip().startswith("@"):
         value, _ = _read(Path(raw.strip()[1:]), ())
         return parts, value
+    if parts == ("plugins",):  # files in an override: relative to the working folder
+        value = yaml.safe_load(raw) if raw.strip() else None
+        return parts, _plugin_paths(value, Path.cwd())
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
@@ -205,7 +222,7 @@ def load_yaml(paths: list[str | Path], overrides: list[str] = ()) -> tuple[dict,
         file_data, file_origins = _read(Path(p), ())
         if not isinstance(file_data, dict):
             raise ExperimentError("an experiment file must hold a mapping", file=_display(Path(p)), given=type(file_data).__name__)
-        data, origins = merge(data, file_data, origins, file_origins)
+        data, origins = _merge_files(data, file_data, origins, file_origins)
     for text in overrides:
         data, origins = apply_override(data, origins, text)
     return data, origins

@@ -135,7 +135,8 @@ def test_out_of_range_action_is_clipped_per_axis(binary):
 def test_non_finite_observation_names_the_slice():
     experiment = corl_inspect.load_experiment(BINARY, ["env.observation.velocity.scale=1.0e+300"])
     env = make_env(experiment, num_envs=2)
-    with pytest.raises(FloatingPointError, match=r"'velocity' is NaN or inf in copies \[1\]"):
+    with pytest.raises(corl_inspect.PluginOutputError,
+                       match=r"env\.observation\.velocity \(plugin 'scaled'\) is NaN or inf \(as float32\) in copies \[1\]"):
         env.reset(seed=0, options={"velocity": [[0, 0, 0], [0.1, 0, 0]]})  # 0.1e300 overflows float32
 
 
