@@ -50,6 +50,9 @@ class ExperimentEnv(gym.Env):
         action = np.asarray(action)
         if action.shape != self.action_space.shape:
             raise ValueError(f"an action must have shape {self.action_space.shape}, got {action.shape}")
+        if not np.isfinite(action).all():
+            raise ValueError(f"the action contains NaN or inf ({action.tolist()}); actions must be finite numbers, "
+                             f"nominally in [{self.action_space.low[0]}, {self.action_space.high[0]}]")
         obs, reward, terminated, truncated, info = self._vec.step(action[None])
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), unbatch_info(info)
 

@@ -517,3 +517,30 @@ def test_gymnasium_make_vec_builds_the_batched_env():
     assert isinstance(env.unwrapped, ExperimentVectorEnv) and env.num_envs == 4
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4, 11)
+
+
+def test_the_single_env_names_a_non_finite_action_without_copies():
+    import gymnasium as gym
+
+    from corl_inspect import GYM_ID
+
+    env = gym.make(GYM_ID, experiment=str(EXPERIMENTS / "smoke.yaml")).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^the action contains NaN or inf \(\[0\.0, nan, 0\.0\]\)") as err:
+        env.step(np.array([0.0, np.nan, 0.0]))
+    assert "copies" not in str(err.value)
+
+
+def test_the_episode_figure_labels_steps_and_light_only_where_the_env_has_them():
+    from corl_inspect.evaluation.episode_figure import draw_episode
+    from corl_inspect.evaluation.episode_record import record_episodes
+
+    data = load_experiment(EXPERIMENTS / "smoke.yaml").to_plain()
+    del data["env"]["info"]["time"]  # no time: the figure counts steps
+    del data["report"]["episode"]["light_direction"]
+    data["metrics"] = {k: v for k, v in data["metrics"].items() if v["info"] != "time"}
+    experiment = load_experiment(data)
+    record = record_episodes(experiment, lambda obs: np.zeros((len(obs), 3)), [0], 7)[0]
+    fig = draw_episode(record, "smoke")
+    assert fig.axes[-1].get_xlabel() == "step" and "light" not in fig._suptitle.get_text()
+    plt.close(fig)

@@ -84,7 +84,8 @@ def draw_episode(r: EpisodeRecord, title: str) -> plt.Figure:
     ax3d = fig.add_subplot(grid[:, 0], projection="3d")
     _scene(ax3d, r, len(r.position) - 1)
     ax3d.set_zlabel("z [m]", labelpad=2)
-    fig.suptitle(f"{title}: episode {r.episode}, {r.outcome} (orange: light at the end)", y=0.97)
+    light = "" if r.light is None else " (orange: light at the end)"
+    fig.suptitle(f"{title}: episode {r.episode}, {r.outcome}{light}", y=0.97)
     first = None
     for k, (label, data) in enumerate(series):
         ax = fig.add_subplot(grid[k, 1], sharex=first)
@@ -96,13 +97,13 @@ def draw_episode(r: EpisodeRecord, title: str) -> plt.Figure:
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         if values.shape[1] == 3:
-            ax.legend(loc="upper right", fontsize=7, ncol=3)
+            ax.legend(loc="best", fontsize=7, ncol=3)
     for k, (key, flags) in enumerate(r.interventions.items(), start=len(series)):
         ax = fig.add_subplot(grid[k, 1], sharex=first)
         _flags(ax, r.time, flags, f"{key}\nintervened")
     for ax in fig.axes[1:-1]:
         ax.tick_params(labelbottom=False)
-    fig.axes[-1].set_xlabel("time [s]")
+    fig.axes[-1].set_xlabel(r.time_label)
     return fig
 
 

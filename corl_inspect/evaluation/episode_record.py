@@ -26,6 +26,7 @@ class EpisodeRecord:
     points: np.ndarray | None  # (N, 3)
     done: np.ndarray | None  # (T, N) bool
     interventions: dict[str, np.ndarray]  # filter key -> (T,) bool: it changed the command that led here
+    time_label: str = "time [s]"  # "step" where the env reports no time
 
 
 def record_episodes(experiment: Experiment, policy: Policy, episodes: list[int], seed: int) -> list[EpisodeRecord]:
@@ -47,7 +48,8 @@ def record_episodes(experiment: Experiment, policy: Policy, episodes: list[int],
         for i in np.flatnonzero((terminated | truncated)[chosen] & (end < 0)):
             end[i], outcome[i] = len(frames) - 1, str(info["outcome"][chosen[i]])
     frames[-1]["actions"] = np.zeros_like(frames[0]["actions"])
-    return [_record(frames[: end[i] + 1], i, int(e), outcome[i]) for i, e in enumerate(chosen)]
+    time_label = "time [s]" if "time" in info else "step"
+    return [_record(frames[: end[i] + 1], i, int(e), outcome[i], time_label) for i, e in enumerate(chosen)]
 
 
 def _frame(info, signals, spec: EpisodeFigureSpec, chosen, filters: list[str]) -> dict:
@@ -65,11 +67,11 @@ def _frame(info, signals, spec: EpisodeFigureSpec, chosen, filters: list[str]) -
     }
 
 
-def _record(frames: list[dict], i: int, episode: int, outcome: str) -> EpisodeRecord:
+def _record(frames: list[dict], i: int, episode: int, outcome: str, time_label: str) -> EpisodeRecord:
     def stack(key):
         return None if frames[0][key] is None else np.stack([f[key][i] for f in frames])
 
     points = None if frames[0]["points"] is None else frames[0]["points"][i]
     interventions = {key: np.stack([f["interventions"][key][i] for f in frames]) for key in frames[0]["interventions"]}
     return EpisodeRecord(episode, outcome, stack("time"), stack("position"), stack("velocity"), stack("progress"),
-                         stack("light"), stack("actions"), points, stack("done"), interventions)
+                         stack("light"), stack("actions"), points, stack("done"), interventions, time_label)
