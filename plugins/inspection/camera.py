@@ -9,8 +9,7 @@ from pydantic import Field, model_validator
 
 from corl_inspect.plugin import BuildContext, Params, Sensor, Signals
 from plugins.inspection.chief import SphericalChief
-from plugins.inspection.geometry import in_view
-from plugins.inspection.illumination import binary_lit, blinn_phong_usable
+from plugins.inspection.camera_kernel import inspect_pairs
 
 Rgb = tuple[Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)]]
 
@@ -71,9 +70,11 @@ class InspectionCamera(Sensor):
     def __init__(self, params: CameraParams, context: BuildContext) -> None:
         super().__init__(params, context)
         sim: SphericalChief = context.simulator
-        self._points, self._radius, self._sun_distance = sim.points, sim.chief_radius, sim.sun_distance
+        self._points = np.ascontiguousarray(sim.points, dtype=np.float64)
+        self._radius, self._sun_distance = float(sim.chief_radius), float(sim.sun_distance)
         self._inspected = np.zeros((context.num_envs, len(self._points)), dtype=bool)
         self._rewarded_count = np.zeros(context.num_envs)  # inspected count the reward has paid for
+        self._light = self._light_constants()
         self._points_view = np.broadcast_to(self._points, (context.num_envs, *self._points.shape))  # no copy
 
     def output_spaces(self) -> dict[str, spaces.Box]:
@@ -88,29 +89,25 @@ class InspectionCamera(Sensor):
             "new_points": count,
         }
 
-    def usable(self, positions: np.ndarray, sun_dirs: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-        """Refine `candidates` (E, N) (in view, lit, not yet inspected) by the light model."""
+    def _light_constants(self) -> tuple[bool, np.ndarray, float, float, float]:
+        """(blinn_phong, distinct channel coefficients (C, 3) of k*i for ambient, diffuse,
+        specular, shininess, too_dark, too_bright) for the compiled pass."""
         light = self.params.illumination
         if light.model == "binary":
-            return candidates
-        rows = candidates.any(axis=1)
-        if rows.any():
-            m, s = light.material, light.light
-            candidates[rows] &= blinn_phong_usable(
-                self._points, self._radius, positions[rows], sun_dirs[rows],
-                np.multiply(m.ambient, s.ambient), np.multiply(m.diffuse, s.diffuse),
-                np.multiply(m.specular, s.specular), m.shininess, light.too_dark, light.too_bright,
-            )
-        return candidates
+            return False, np.zeros((1, 3)), 1.0, 0.0, 1.0
+        m, s = light.material, light.light
+        products = np.stack([np.multiply(m.ambient, s.ambient), np.multiply(m.diffuse, s.diffuse),
+                             np.multiply(m.specular, s.specular)], axis=1)  # (3 channels, 3 terms)
+        return True, np.unique(products, axis=0), m.shininess, light.too_dark, light.too_bright
 
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
+        """In the cone, lit and usably lit: the compiled pass of `camera_kernel`, which is held to
+        `geometry.in_view`, `illumination.binary_lit` and `illumination.blinn_phong_usable`."""
         sim = signals["sim"]
-        positions, sun_dirs = sim["position"], sim["sun_direction"]
         self._inspected[started] = False
-        candidates = in_view(self._points, positions, self._radius) & ~self._inspected
-        candidates &= binary_lit(self._points, sun_dirs, self._radius, self._sun_distance)
-        self._inspected |= self.usable(positions, sun_dirs, candidates)
-        count = self._inspected.sum(axis=1).astype(np.float64)
+        count = inspect_pairs(self._points, np.ascontiguousarray(sim["position"], dtype=np.float64),
+                              np.ascontiguousarray(sim["sun_direction"], dtype=np.float64), self._radius,
+                              self._sun_distance, self._inspected, *self._light)
         new_points = np.where(started, count, count - self._rewarded_count)  # a start: none paid yet
         self._rewarded_count = np.where(started, 0.0, count)
         n = len(self._points)

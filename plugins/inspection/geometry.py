@@ -7,13 +7,25 @@ from __future__ import annotations
 import numpy as np
 
 
+def dot_pairs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E, N) dot products of the rows of a (E, 3) with those of b (N, 3), summed as
+    `(a0 b0 + a1 b1) + a2 b2`: the rounding of the compiled camera pass (`camera_kernel`), which
+    a matrix product (blocked, perhaps fused multiply-adds) would not match on a test's edge."""
+    return a[:, 0:1] * b[:, 0] + a[:, 1:2] * b[:, 1] + a[:, 2:3] * b[:, 2]
+
+
+def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(E,) row-wise dot products of a and b (E, 3), summed in the order of `dot_pairs`."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
 def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> np.ndarray:
     """Perception cone of a sensor pointed at the chief's centre, (E, N) bool.
 
     A point p is in view from p_a when `dot(p_a / |p_a|, p) >= r_c^2 / |p_a|`, the paper's
     inequality simplified; multiplied through by |p_a| it is `dot(p_a, p) >= r_c^2`.
     """
-    return positions @ points.T >= chief_radius**2
+    return dot_pairs(positions, points) >= chief_radius**2
 
 
 def ray_sphere_hits(
@@ -32,8 +44,8 @@ def ray_sphere_hits(
     origin itself lying on the sphere) is ignored.
     """
     offset = origins - center
-    b = directions @ offset.T
-    c = np.einsum("ij,ij->i", offset, offset) - radius**2
+    b = dot_pairs(directions, offset)
+    c = dot_rows(offset, offset) - radius**2
     disc = b * b - c
     root = np.sqrt(np.maximum(disc, 0.0))
     # the roots span [near, far] = [-b - root, -b + root]; it meets (eps, length] iff

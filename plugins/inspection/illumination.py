@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from plugins.inspection.geometry import ray_sphere_hits
+from plugins.inspection.geometry import dot_pairs, dot_rows, ray_sphere_hits
 
 
 def binary_lit(points: np.ndarray, sun_dirs: np.ndarray, chief_radius: float, sun_distance: float) -> np.ndarray:
@@ -32,15 +32,15 @@ def blinn_phong_intensity(
     `I = ka ia + kd max(L.N, 0) id + ks max(N.H, 0)^alpha is`, clipped to [0, 1]; `ambient`,
     `diffuse`, `specular` are the products k * i per channel, shape (C,). N is the outward
     normal, L the unit vector to the Sun, V the unit vector from the point to the deputy,
-    H = unit(L + V). All dot products come from two matrix products, without (E, N, 3) arrays.
+    H = unit(L + V). All dot products come from `dot_pairs`, without (E, N, 3) arrays.
     """
     r = chief_radius
-    p_dot_pa = positions @ points.T  # (E, N), m^2
-    l_dot_n = (sun_dirs @ points.T) / r
-    sq = np.einsum("ij,ij->i", positions, positions)[:, None] - 2.0 * p_dot_pa + r * r
+    p_dot_pa = dot_pairs(positions, points)  # (E, N), m^2
+    l_dot_n = dot_pairs(sun_dirs, points) / r
+    sq = dot_rows(positions, positions)[:, None] - 2.0 * p_dot_pa + r * r
     dist = np.sqrt(np.maximum(sq, 1e-300))  # |p_a - p|, m
     n_dot_v = (p_dot_pa / r - r) / dist
-    sun_dot_pa = np.einsum("ij,ij->i", sun_dirs, positions)[:, None]
+    sun_dot_pa = dot_rows(sun_dirs, positions)[:, None]
     l_dot_v = (sun_dot_pa - r * l_dot_n) / dist
     half_norm = np.sqrt(np.maximum(2.0 + 2.0 * l_dot_v, 1e-300))
     n_dot_h = (l_dot_n + n_dot_v) / half_norm
