@@ -1,27 +1,43 @@
 """Direction to the largest cluster of points the camera has not yet inspected."""
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Params, Sensor, Signals
 from plugins.inspection.chief import SphericalChief
-from plugins.inspection.clustering_kernel import largest_cluster_direction_compiled
+from plugins.inspection.clustering_kernel import full_set_clusters, incremental_rows, largest_cluster_direction_compiled
 
 
 class ClusterParams(Params):
     camera: ComponentKey = Field(description="key of the inspection camera sensor")
     points_per_cluster: int = Field(ge=1, description="k = ceil(uninspected / points_per_cluster)")
-    max_iterations: int = Field(ge=1, description="cap on Lloyd iterations")
+    max_iterations: int = Field(ge=1, description="cap on Lloyd iterations (of the full set, for incremental)")
+    method: Literal["exact", "incremental"] = Field(
+        "exact",
+        description="exact: k-means of the uninspected set afresh at each change (the paper's); "
+        "incremental: the full set's k-means at a start, then inspected points leave their clusters "
+        "and the smallest clusters dissolve into their neighbours (docs/performance.md)",
+    )
 
 
 class UninspectedCluster(Sensor):
     """Unit vector (E, 3) from the chief's centre toward the centroid of the largest k-means
     cluster of uninspected points; zeros when all are inspected. Recomputed only for copies
-    whose uninspected set changed (a new episode or a newly inspected point), by the compiled
-    kernel (`clustering_kernel`); `clustering` holds the batched numpy reference it is tested
-    against."""
+    whose uninspected set changed (a new episode or a newly inspected point).
+
+    `exact` reruns Lloyd's k-means on the changed copies' uninspected sets (the compiled kernel
+    of `clustering_kernel`; `clustering` holds the batched numpy reference it is tested against):
+    the direction depends only on the set, at O(n^2 / points_per_cluster) per change.
+    `incremental` keeps each copy's clusters: a start begins from the exact clustering of all
+    points (computed once), a newly inspected point leaves its cluster, and while more clusters
+    hold members than k = ceil(n / points_per_cluster), the one with fewest members dissolves
+    into the nearest remaining centroids. O(N) per change; the direction then depends on the
+    order in which points were inspected, not only on the set.
+    """
 
     name = "uninspected_cluster"
     Params = ClusterParams
@@ -29,9 +45,14 @@ class UninspectedCluster(Sensor):
 
     def __init__(self, params: ClusterParams, context: BuildContext) -> None:
         super().__init__(params, context)
-        self._points = context.simulator.points
+        self._points = np.ascontiguousarray(context.simulator.points, dtype=np.float64)
         self._direction = np.zeros((context.num_envs, 3))
         self._count = np.full(context.num_envs, -1.0)
+        if params.method == "incremental":
+            self._base = full_set_clusters(self._points, params.points_per_cluster, params.max_iterations)
+            e, n, k = context.num_envs, len(self._points), len(self._base[2])
+            self._labels = np.full((e, n), -1, dtype=np.int64)
+            self._sums, self._counts = np.zeros((e, k, 3)), np.zeros((e, k), dtype=np.int64)
 
     @classmethod
     def inputs(cls, params: ClusterParams) -> dict[str, str]:
@@ -40,14 +61,22 @@ class UninspectedCluster(Sensor):
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"direction": spaces.Box(-1.0, 1.0, (3,), np.float64)}
 
+    def _directions(self, uninspected: np.ndarray, started: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        p = self.params
+        if p.method == "exact":
+            return largest_cluster_direction_compiled(self._points, uninspected, p.points_per_cluster, p.max_iterations)
+        out = np.empty((len(rows), 3))
+        incremental_rows(self._points, np.ascontiguousarray(uninspected), np.ascontiguousarray(started), rows,
+                         *self._base, p.points_per_cluster, self._labels, self._sums, self._counts, out)
+        return out
+
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
         camera = signals[self.params.camera]
         count = camera["inspected_count"]
         changed = started | (count != self._count)
         if changed.any():
+            rows = np.flatnonzero(changed)
             self._direction = self._direction.copy()
-            self._direction[changed] = largest_cluster_direction_compiled(
-                self._points, ~camera["inspected"][changed], self.params.points_per_cluster, self.params.max_iterations
-            )
+            self._direction[rows] = self._directions(~camera["inspected"][rows], started[rows], rows)
             self._count = count.copy()
         return {"direction": self._direction}
