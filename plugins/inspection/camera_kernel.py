@@ -13,28 +13,24 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _lit(p, s, radius, sun_distance, eps):  # pragma: no cover - compiled
-    """`not ray_sphere_hits` for one point p on the chief and one Sun direction s."""
-    b = s[0] * p[0] + s[1] * p[1] + s[2] * p[2]
-    c = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) - radius * radius
-    disc = b * b - c
-    root = np.sqrt(max(disc, 0.0))
-    return not ((disc > 0.0) and (root - b > eps) and (-b - root <= sun_distance))
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _usable_light(p, pa, pa2, s, radius, coeffs, shininess, too_dark, too_bright):  # pragma: no cover - compiled
-    """`blinn_phong_usable` for one pair: every distinct channel within [too_dark, too_bright]."""
-    p_dot_pa = pa[0] * p[0] + pa[1] * p[1] + pa[2] * p[2]
-    l_dot_n = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) / radius
+def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius, coeffs, shininess, too_dark,
+                  too_bright):  # pragma: no cover - compiled
+    """`blinn_phong_usable` for point i seen from position (ax, ay, az) under the Sun direction
+    (sx, sy, sz): every distinct channel within [too_dark, too_bright]. The specular power is
+    skipped where a channel is too bright without it (the term only adds, and a rounded sum
+    never falls below a summand)."""
+    p_dot_pa = ax * px[i] + ay * py[i] + az * pz[i]
+    l_dot_n = (sx * px[i] + sy * py[i] + sz * pz[i]) / radius
     sq = pa2 - 2.0 * p_dot_pa + radius * radius
     dist = np.sqrt(max(sq, 1e-300))
     n_dot_v = (p_dot_pa / radius - radius) / dist
-    sun_dot_pa = s[0] * pa[0] + s[1] * pa[1] + s[2] * pa[2]
     l_dot_v = (sun_dot_pa - radius * l_dot_n) / dist
     half_norm = np.sqrt(max(2.0 + 2.0 * l_dot_v, 1e-300))
     n_dot_h = (l_dot_n + n_dot_v) / half_norm
     diffuse_term = max(l_dot_n, 0.0)
+    for c in range(coeffs.shape[0]):
+        if min(coeffs[c, 0] + coeffs[c, 1] * diffuse_term, 1.0) > too_bright:
+            return False
     specular_term = max(n_dot_h, 0.0) ** shininess
     for c in range(coeffs.shape[0]):
         intensity = coeffs[c, 0] + coeffs[c, 1] * diffuse_term + coeffs[c, 2] * specular_term
@@ -49,21 +45,41 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
                   too_dark, too_bright):  # pragma: no cover - compiled
     """Mark inspected (E, N) in place: in the cone of positions (E, 3), lit by sun_dirs (E, 3)
     and, when `blinn_phong`, usable under the distinct channel coefficients coeffs (C, 3) of
-    (ambient, diffuse, specular). Returns the inspected count per copy (E,) as float."""
+    (ambient, diffuse, specular). Returns the inspected count per copy (E,) as float.
+
+    Per copy, one branch-free pass over the points (which the compiler turns into vector
+    instructions) gives the candidates in the cone, lit and not yet inspected; the Blinn-Phong
+    test then runs on those alone."""
+    n = points.shape[0]
+    px, py, pz = points[:, 0].copy(), points[:, 1].copy(), points[:, 2].copy()
+    c = np.empty(n)  # ray_sphere_hits' |o - c0|^2 - r^2 of each point
+    for i in range(n):
+        c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
     r2 = radius * radius
     eps = 1e-6 * radius  # ray_sphere_hits' default tolerance
+    candidate = np.empty(n, dtype=np.bool_)
     counts = np.empty(positions.shape[0])
     for e in range(positions.shape[0]):
-        pa, s = positions[e], sun_dirs[e]
-        pa2 = pa[0] * pa[0] + pa[1] * pa[1] + pa[2] * pa[2]
+        ax, ay, az = positions[e, 0], positions[e, 1], positions[e, 2]
+        sx, sy, sz = sun_dirs[e, 0], sun_dirs[e, 1], sun_dirs[e, 2]
+        row = inspected[e]
+        for i in range(n):
+            in_view = ax * px[i] + ay * py[i] + az * pz[i] >= r2
+            b = sx * px[i] + sy * py[i] + sz * pz[i]
+            disc = b * b - c[i]
+            root = np.sqrt(max(disc, 0.0))
+            shadowed = (disc > 0.0) & (root - b > eps) & (-b - root <= sun_distance)
+            candidate[i] = in_view & ~shadowed & ~row[i]
+        if blinn_phong:
+            pa2 = ax * ax + ay * ay + az * az
+            sun_dot_pa = sx * ax + sy * ay + sz * az
+            for i in range(n):
+                if candidate[i]:
+                    candidate[i] = _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius, coeffs,
+                                                 shininess, too_dark, too_bright)
         count = 0
-        for i in range(points.shape[0]):
-            if not inspected[e, i]:
-                p = points[i]
-                if (pa[0] * p[0] + pa[1] * p[1] + pa[2] * p[2] >= r2 and _lit(p, s, radius, sun_distance, eps)
-                        and (not blinn_phong
-                             or _usable_light(p, pa, pa2, s, radius, coeffs, shininess, too_dark, too_bright))):
-                    inspected[e, i] = True
-            count += inspected[e, i]
+        for i in range(n):
+            row[i] |= candidate[i]
+            count += row[i]
         counts[e] = count
     return counts
