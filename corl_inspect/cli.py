@@ -82,7 +82,9 @@ def _train(args) -> int:
 
     results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose,
                     insecure_cluster=args.insecure_cluster, grid_options=args.grid)
-    return 0 if all(r.status != "ERROR" for r in results) else 1
+    if any(r.status == "ERROR" for r in results):
+        return 1
+    return 130 if any(r.status == "STOPPED" for r in results) else 0  # 130: stopped by Ctrl-C, as shells say
 
 
 def _run_dirs(args) -> list:

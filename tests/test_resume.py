@@ -212,6 +212,44 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
 
 
+def test_ctrl_c_stops_the_sweep_cleanly_and_resume_finishes_it(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) while one seed waits for a
+    CPU: no traceback, each seed's state and how to go on, exit status 130, no Ray process left;
+    --resume then finishes every seed."""
+    out = tmp_path / "runs"
+    command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
+               "--timesteps", "4800", "--seeds", "0", "1", "2"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    seed_dir = out / "smoke" / "seed_0"
+    log_path = tmp_path / "interrupted.log"
+    with log_path.open("w") as log:
+        process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        deadline = time.time() + 240
+        while time.time() < deadline and process.poll() is None:
+            if (seed_dir / "progress.csv").is_file() and len(read_csv(seed_dir / "progress.csv")) >= 2:
+                break
+            time.sleep(0.1)
+        assert process.poll() is None, "the run ended before the interrupt"
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            code = process.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            _kill(process)
+            raise AssertionError("Ctrl-C did not stop the sweep")
+    deadline = time.time() + 30
+    while _group_alive(process.pid) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not _group_alive(process.pid), "Ray processes outlived Ctrl-C"
+    said = log_path.read_text()
+    assert "Traceback" not in said and code == 130, said[-3000:]
+    assert "stopped before the budget" in said and "--resume" in said, said[-3000:]
+    final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
+    for seed in (0, 1, 2):
+        _assert_one_run(out / "smoke" / f"seed_{seed}", 4800)
+
+
 # --- automatic retry ---------------------------------------------------------------------------
 
 def _trial_pid(seed_dir: Path, after_iteration: int = 0) -> int | None:

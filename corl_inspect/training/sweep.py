@@ -15,7 +15,8 @@ from typing import Callable, Sequence
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import PROGRESS_FILE, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint, seed_dir_name
+from corl_inspect.run_folder import (PROGRESS_FILE, SEED_PREFIX, TRAIN_LOG, LoadPlan, RunFolder, check_checkpoint,
+                                    seed_dir_name)
 from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
 from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
@@ -30,7 +31,7 @@ QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGE
 @dataclass
 class SeedResult:
     seed: int
-    status: str  # TERMINATED (finished) or ERROR
+    status: str  # TERMINATED (at its budget), STOPPED (interrupted before it: --resume goes on) or ERROR
     folder: Path
     iterations: int
     env_steps: int
@@ -204,8 +205,11 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                        tune_config=tune.TuneConfig(trial_dirname_creator=trial_dir_name, trial_name_creator=trial_dir_name))
     grid_result = tuner.fit()
     view.close()
-    results = [_seed_result(r, recorder.retries) for r in grid_result] + skipped
+    results = [_seed_result(r, recorder.retries, training.timesteps) for r in grid_result] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
+    if any(r.status == "STOPPED" for r in results):
+        printer(f"stopped before the budget: `corl-inspect train ... --output {folder.parent} --resume` goes on from "
+                "each seed's newest checkpoint")
     return results
 
 
@@ -216,25 +220,32 @@ def _finished_result(unit: Unit) -> SeedResult:
                       iterations=start.iteration, env_steps=start.env_steps, error=None, variant=unit.variant)
 
 
-def _seed_result(result, retries: dict[tuple[str, int], int]) -> SeedResult:
+def _key_of_folder(name: str) -> tuple[str, int]:
+    """(variant, seed) from Tune's name for a trial's folder (`trial_dir_name`)."""
+    variant, _, seed_dir = name.rpartition("@")
+    return variant, int(seed_dir.removeprefix(SEED_PREFIX))
+
+
+def _seed_result(result, retries: dict[tuple[str, int], int], budget: int) -> SeedResult:
     metrics = result.metrics or {}
     folder = Path(result.path).resolve()  # in a grid, through Tune's link: <variant>/seed_<s>
     error = None
     if result.error is not None:
         text = str(result.error).strip().splitlines()
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
-    variant, seed = trial_key(result.config)
-    return SeedResult(seed=seed, status="ERROR" if result.error else "TERMINATED",
-                      folder=folder, iterations=int(metrics.get("training_iteration", 0)),
-                      env_steps=int(metrics.get("env_steps_total", 0)), error=error,
-                      retries=retries.get((variant, seed), 0), variant=variant)
+    # a trial that never started (the sweep was interrupted first) has no configuration
+    variant, seed = trial_key(result.config) if result.config else _key_of_folder(Path(result.path).name)
+    env_steps = int(metrics.get("env_steps_total", 0))
+    status = "ERROR" if result.error else "TERMINATED" if env_steps >= budget else "STOPPED"
+    return SeedResult(seed=seed, status=status, folder=folder, iterations=int(metrics.get("training_iteration", 0)),
+                      env_steps=env_steps, error=error, retries=retries.get((variant, seed), 0), variant=variant)
 
 
 def summary(experiment: Experiment, results: list[SeedResult], seconds: float, folder: Path) -> str:
-    lines = [f"{experiment.name}: {sum(r.status != 'ERROR' for r in results)} of {len(results)} seed(s) finished "
+    lines = [f"{experiment.name}: {sum(r.status == 'TERMINATED' for r in results)} of {len(results)} seed(s) finished "
              f"in {seconds:,.0f} s; run folder {folder}"]
     for r in sorted(results, key=lambda r: (r.variant, r.seed)):
-        state = "ok" if r.status != "ERROR" else f"FAILED: {r.error}"
+        state = {"TERMINATED": "ok", "STOPPED": "stopped before its budget"}.get(r.status, f"FAILED: {r.error}")
         if r.retries:
             state += f" (retried {r.retries} time{'s' if r.retries > 1 else ''} after its process died)"
         lines.append(f"  {r.variant + ' ' if r.variant else ''}seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
