@@ -1,0 +1,78 @@
+"""Env steps and wall time per seed until the in-training evaluation first meets the bar.
+
+    .venv/bin/python benchmarks/time_to_result.py [--binary FOLDER ...] [--blinn-phong FOLDER ...]
+
+Each FOLDER is a results folder (progress_seed_<s>.csv files) or a run folder (seed_<s>/progress.csv).
+The bar (issue 16, from the paper's figures): the in-training evaluation's means over its
+episodes reach inspected >= 99.8 % (binary) / 98.8 % (Blinn-Phong), delta-V <= 14.46 / 13.00 m/s
+and success >= 95 %. The wall time is the seed's own (`wall_s`: from its start, on the one CPU it
+had, the in-training evaluations included). No yardstick: this reads finished runs; the machine
+and the neighbours a seed shared it with are those of the run (docs/performance.md says which).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BARS = {  # model -> (inspected fraction, delta-V m/s, success rate)
+    "binary": (0.998, 14.46, 0.95),
+    "blinn_phong": (0.988, 13.00, 0.95),
+}
+DEFAULTS = {
+    "binary": ["results/quickstart", "results/tuned_binary"],
+    "blinn_phong": ["results/quickstart_blinn_phong", "results/tuned_blinn_phong",
+                    "results/tuned_blinn_phong_rta_penalty"],
+}
+
+
+def progress_files(folder: Path) -> dict[int, Path]:
+    """seed -> its progress.csv, in a results folder or a run folder."""
+    found = {int(p.stem.rsplit("_", 1)[1]): p for p in folder.glob("progress_seed_*.csv")}
+    found |= {int(p.parent.name.rsplit("_", 1)[1]): p for p in folder.glob("seed_*/progress.csv")}
+    if not found:
+        raise SystemExit(f"{folder}: no progress_seed_<s>.csv or seed_<s>/progress.csv in it")
+    return dict(sorted(found.items()))
+
+
+def first_at_bar(path: Path, bar: tuple[float, float, float]) -> tuple[int, float] | None:
+    """(env steps, wall s) of the first row whose evaluation meets the bar; None if none does."""
+    inspected, delta_v, success = bar
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            if not row.get("eval/inspected_fraction"):
+                continue  # no evaluation at this iteration
+            if (float(row["eval/inspected_fraction"]) >= inspected and float(row["eval/delta_v"]) <= delta_v
+                    and float(row["eval/rate_success"]) >= success):
+                return int(float(row["env_steps"])), float(row["wall_s"])
+    return None
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--binary", nargs="*", type=Path, help="folders trained on the binary model")
+    parser.add_argument("--blinn-phong", nargs="*", type=Path, help="folders trained on the Blinn-Phong model")
+    args = parser.parse_args()
+    chosen = {"binary": args.binary, "blinn_phong": args.blinn_phong}
+    if all(v is None for v in chosen.values()):
+        chosen = {m: [ROOT / f for f in folders] for m, folders in DEFAULTS.items()}
+    print(f"{'folder':<44} {'seed':>4} {'env steps':>10} {'wall [min]':>10}")
+    for model, folders in chosen.items():
+        for folder in folders or []:
+            reached = []
+            files = progress_files(folder)
+            for seed, path in files.items():
+                hit = first_at_bar(path, BARS[model])
+                reached.append(hit)
+                steps, wall = (f"{hit[0]:,}", f"{hit[1] / 60:.1f}") if hit else ("not reached", "")
+                print(f"{folder.name:<44} {seed:>4} {steps:>10} {wall:>10}")
+            met = [h for h in reached if h]
+            if met:
+                print(f"{folder.name + ': ' + model + ' bar':<44} {f'{len(met)}/{len(files)}':>4} "
+                      f"{f'median {sorted(h[0] for h in met)[len(met) // 2]:,}':>10} "
+                      f"{f'max {max(h[1] for h in met) / 60:.1f}':>10}")
+
+
+if __name__ == "__main__":
+    main()
