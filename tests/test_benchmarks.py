@@ -1,0 +1,34 @@
+"""The benchmark scripts run (so they cannot rot), on tiny sizes; time_to_result on a hand-made file."""
+import subprocess
+import sys
+
+from tests.conftest import ROOT
+
+
+def test_env_throughput_runs_both_models_and_methods_on_tiny_sizes():
+    done = subprocess.run([sys.executable, "benchmarks/env_throughput.py", "--seconds", "0.05", "--sizes", "2", "3",
+                           "--points", "20", "40"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = done.stdout.splitlines()
+    for model in ("binary", "blinn_phong"):
+        for method in ("exact", "incremental"):
+            assert sum(line.split()[:2] == [model, method] for line in lines) == 3, done.stdout  # single, E=2, E=3
+    assert sum(line.split()[:1] in (["exact"], ["incremental"]) for line in lines) == 4, done.stdout  # 2 methods x 2 E
+
+
+def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
+    header = "iteration,env_steps,wall_s,eval/inspected_fraction,eval/delta_v,eval/rate_success\n"
+    rows = ["1,4000,30,,,",                 # no evaluation
+            "2,8000,60,1.0,15.0,1.0",       # delta-V above the binary bar (14.46)
+            "3,12000,90,0.997,10.0,1.0",    # inspected below 99.8 %
+            "4,16000,120,0.9,10.0,0.9",
+            "5,20000,150,0.999,14.0,1.0",   # the first at the bar
+            "6,24000,180,1.0,9.0,1.0"]
+    (tmp_path / "progress_seed_3.csv").write_text(header + "\n".join(rows) + "\n")
+    (tmp_path / "progress_seed_4.csv").write_text(header + rows[0] + "\n" + rows[1] + "\n")
+    done = subprocess.run([sys.executable, "benchmarks/time_to_result.py", "--binary", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    seed3 = next(line for line in done.stdout.splitlines() if line.split()[1:2] == ["3"])
+    assert seed3.split()[2:] == ["20,000", "2.5"], done.stdout
+    assert "not reached" in next(line for line in done.stdout.splitlines() if line.split()[1:2] == ["4"])
