@@ -28,7 +28,8 @@ env:
     camera:
       plugin: inspection_camera
       illumination: {model: binary}
-    cluster: {plugin: uninspected_cluster, camera: camera, points_per_cluster: 10, max_iterations: 100}
+    cluster:   # the paper's: a fresh k-means of the uninspected set at each change (incremental: O(N), docs/performance.md)
+      {plugin: uninspected_cluster, camera: camera, points_per_cluster: 10, max_iterations: 100, method: exact}
 
   observation:   # [x, y, z, vx, vy, vz, th_S, P_i, P_cx, P_cy, P_cz], scaled for the network
     position: {plugin: scaled, source: position.value, scale: 0.01}          # / 100 m
