@@ -39,12 +39,26 @@ def _check_training(experiment: Experiment, pipeline: Pipeline) -> None:
         except ExperimentError as exc:
             raise experiment.error([*loc, "parameter"], exc.problem, given=curriculum.parameter,
                                    allowed=exc.allowed) from None
+    _check_stop_when(experiment)
     if experiment.evaluation_overrides:
         try:
             evaluation_experiment(experiment)
         except ExperimentError as exc:
             raise experiment.error(["training", "evaluation", "overrides"], f"the evaluation env is invalid: {exc}",
                                    given=list(experiment.evaluation_overrides)) from None
+
+
+def _check_stop_when(experiment: Experiment) -> None:
+    """The bar names what an in-training evaluation reports, and evaluations happen."""
+    training = experiment.training
+    allowed = [*experiment.episode_columns, *(f"rate_{o}" for o in dict.fromkeys(experiment.outcomes))]
+    for name in training.stop_when:
+        if name not in allowed:
+            raise experiment.error(["training", "stop_when", name], "the in-training evaluation reports no such mean",
+                                   given=name, allowed=", ".join(allowed))
+    if training.stop_when and training.evaluation.every == 0:
+        raise experiment.error(["training", "evaluation", "every"], "training.stop_when needs in-training "
+                               "evaluations to stop at", given=0, allowed="at least 1")
 
 
 def _check_report(experiment: Experiment, pipeline: Pipeline) -> None:

@@ -316,15 +316,16 @@ def write_trainer_state(checkpoint_dir: Path, state: dict[str, Any]) -> None:
     write_text(Path(checkpoint_dir) / TRAINER_STATE_FILE, json.dumps(state, indent=1))
 
 
-def write_checkpoint_mark(checkpoint_dir: Path, iteration: int, env_steps: int) -> None:
+def write_checkpoint_mark(checkpoint_dir: Path, iteration: int, env_steps: int, reached_bar: bool = False) -> None:
     """Mark a checkpoint whole: called on the driver once Tune has persisted it (a kill while
-    it is copied leaves a checkpoint without the mark, which resume passes over)."""
+    it is copied leaves a checkpoint without the mark, which resume passes over). `reached_bar`:
+    the seed had met training.stop_when (it is finished)."""
     write_text(Path(checkpoint_dir) / CHECKPOINT_MARK_FILE,
-               json.dumps({"iteration": int(iteration), "env_steps": int(env_steps)}))
+               json.dumps({"iteration": int(iteration), "env_steps": int(env_steps), "reached_bar": bool(reached_bar)}))
 
 
 def read_checkpoint_mark(checkpoint_dir: Path) -> dict[str, Any] | None:
-    """{"iteration", "env_steps"} of a whole checkpoint; None for one never marked whole."""
+    """{"iteration", "env_steps", "reached_bar"} of a whole checkpoint; None for one never marked whole."""
     path = Path(checkpoint_dir) / CHECKPOINT_MARK_FILE
     try:
         return json.loads(path.read_text())

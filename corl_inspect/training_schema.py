@@ -99,6 +99,22 @@ class EvaluationSpec(Strict):
     overrides: list[str] = Field(default_factory=list, description="KEY=VALUE changes for the evaluation env")
 
 
+class Bound(Strict):
+    """One side of a bar an in-training evaluation's mean must reach: exactly one of the two."""
+
+    at_least: float | None = None
+    at_most: float | None = None
+
+    @model_validator(mode="after")
+    def _one_side(self):
+        if (self.at_least is None) == (self.at_most is None):
+            raise ValueError("give exactly one of at_least and at_most")
+        return self
+
+    def met(self, value: float) -> bool:
+        return value >= self.at_least if self.at_least is not None else value <= self.at_most
+
+
 class TrainingSpec(Strict):
     timesteps: int = Field(gt=0, description="env steps per seed")
     seeds: list[int] = Field(min_length=1, description="each trained once: no seed twice")
@@ -108,6 +124,9 @@ class TrainingSpec(Strict):
                               "last checkpoint before it is reported failed")
     evaluation: EvaluationSpec
     curricula: dict[str, CurriculumSpec] = Field(default_factory=dict, description="name -> curriculum")
+    stop_when: dict[str, Bound] = Field(
+        default_factory=dict, description="episode column or rate_<outcome> -> bound: a seed stops, finished, at the "
+        "first in-training evaluation whose means meet every bound (none: at training.timesteps)")
 
     @field_validator("seeds")
     @classmethod

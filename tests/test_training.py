@@ -198,3 +198,38 @@ def test_tensorboard_files_carry_curricula_and_metrics_by_name(smoke_run):
     assert [round(v, 6) for _, v in tags["curriculum/delta_v_weight"]] == \
         [round(float(r["curriculum/delta_v_weight"]), 6) for r in progress]
     assert not any(t.startswith("ray/") for t in tags)
+
+
+def test_stop_when_ends_a_seed_at_the_first_evaluation_at_the_bar(ray_session, tmp_path):
+    """A bar the first evaluation meets (success rate at least 0: always) ends the seed there,
+    finished, its final checkpoint marked so; one it never meets (inspected at least 2: never)
+    leaves it to the budget; --resume of the stopped seed has nothing to do."""
+    from corl_inspect.run_folder import RunFolder
+    from corl_inspect.training.resume import plan_resume
+    from corl_inspect.training.sweep import train
+
+    always = load_experiment(SMOKE, ["training.timesteps=2400", "training.evaluation.every=2",
+                                     "training.stop_when={rate_success: {at_least: 0.0}}"])
+    lines = []
+    result, = train(always, tmp_path / "always", printer=lines.append)
+    assert result.status == "TERMINATED" and result.iterations == 2 and result.env_steps < 2400, result
+    assert "at the bar of training.stop_when" in "\n".join(lines)
+    seed = RunFolder(tmp_path / "always" / "smoke").seeds()[0]
+    assert [int(r["iteration"]) for r in read_progress(seed.folder)] == [1, 2]
+    assert seed.newest_complete()[1]["reached_bar"] is True
+    start, = plan_resume(always, tmp_path / "always" / "smoke")
+    assert start.done and "met training.stop_when" in start.line(2400)
+    never = load_experiment(SMOKE, ["training.timesteps=720", "training.evaluation.every=2",
+                                    "training.stop_when={inspected_fraction: {at_least: 2.0}}"])
+    result, = train(never, tmp_path / "never", printer=lines.append)
+    assert result.status == "TERMINATED" and result.env_steps >= 720 and result.iterations == 3
+
+
+def test_stop_when_names_what_it_may_read():
+    with pytest.raises(ExperimentError, match="no such mean") as caught:
+        load_experiment(SMOKE, ["training.stop_when={fuel: {at_most: 1.0}}"])
+    assert "training.stop_when.fuel" in str(caught.value) and "rate_success" in str(caught.value)
+    with pytest.raises(ExperimentError, match="exactly one of at_least and at_most"):
+        load_experiment(SMOKE, ["training.stop_when={delta_v: {at_least: 1.0, at_most: 2.0}}"])
+    with pytest.raises(ExperimentError, match="needs in-training evaluations"):
+        load_experiment(SMOKE, ["training.stop_when={delta_v: {at_most: 2.0}}", "training.evaluation.every=0"])

@@ -44,6 +44,7 @@ class ExperimentPPO(PPO):
         self.experiment = rllib_env.experiment_of(config.env_config)
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
         self._steps_before = 0  # env steps sampled before the current iteration
+        self._reached_bar = False  # an in-training evaluation met training.stop_when
         super().setup(config)
         start = config.env_config.get(rllib_env.CONTINUE_FROM, {}).get(str(config.seed))
         # a resumed sweep: this seed goes on from its newest complete checkpoint on disk. On a retry
@@ -88,7 +89,14 @@ class ExperimentPPO(PPO):
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()
+            self._reached_bar = self._reached_bar or self.meets_bar(result["inspection_eval"])
+        result["reached_bar"] = int(self._reached_bar)  # Tune stops the trial at 1 (sweep.train)
         return result
+
+    def meets_bar(self, evaluation: dict) -> bool:
+        """Whether an evaluation's means meet every bound of training.stop_when (never without one)."""
+        bar = self.experiment.training.stop_when if self.experiment.training else {}
+        return bool(bar) and all(bound.met(evaluation[name]) for name, bound in bar.items())
 
     def apply_log_std_cap(self) -> float | None:
         """Set the cap that the schedule gives at the env steps sampled so far on every copy of
@@ -116,7 +124,8 @@ class ExperimentPPO(PPO):
     def save_checkpoint(self, checkpoint_dir: str) -> None:
         super().save_checkpoint(checkpoint_dir)
         write_trainer_state(checkpoint_dir, {**self.curriculum.state(), "steps_before": self._steps_before,
-                                             "iteration": self.iteration, "time_total_s": self._time_total})
+                                             "iteration": self.iteration, "time_total_s": self._time_total,
+                                             "reached_bar": self._reached_bar})
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:
         super().load_checkpoint(checkpoint_dir)
@@ -128,4 +137,5 @@ class ExperimentPPO(PPO):
         state = read_trainer_state(checkpoint_dir)
         if state:
             self._steps_before = int(state.get("steps_before", 0))
+            self._reached_bar = bool(state.get("reached_bar", False))
             self.curriculum.restore(self, state)

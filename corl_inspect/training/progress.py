@@ -176,7 +176,8 @@ class RunRecorder(tune.Callback):
 
     def on_checkpoint(self, iteration, trials, trial, checkpoint, **info) -> None:
         state = read_trainer_state(Path(checkpoint.path))  # what the trainer saved in it, exactly
-        write_checkpoint_mark(Path(checkpoint.path), state.get("iteration", 0), state.get("steps_before", 0))
+        write_checkpoint_mark(Path(checkpoint.path), state.get("iteration", 0), state.get("steps_before", 0),
+                              bool(state.get("reached_bar", False)))
         seed_folder_of(trial).prune_checkpoints(self.keep)
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:

@@ -27,10 +27,12 @@ class SeedStart:
     checkpoint: Path | None  # None: from the start
     iteration: int = 0
     env_steps: int = 0
-    done: bool = False  # already at the budget: no trial
+    done: bool = False  # already at the budget or the bar (training.stop_when): no trial
     new: bool = False  # not in the run folder yet
 
     def line(self, budget: int) -> str:
+        if self.done and self.env_steps < budget:
+            return f"seed {self.seed}: met training.stop_when at {self.env_steps:,} env steps: nothing to do"
         if self.done:
             return f"seed {self.seed}: at {self.env_steps:,} env steps, the budget of {budget:,} reached: nothing to do"
         if self.new:
@@ -140,4 +142,5 @@ def _start_of(seed: SeedFolder, budget: int) -> SeedStart:
         return SeedStart(seed.seed, None)
     checkpoint, mark = found
     steps = int(mark["env_steps"])
-    return SeedStart(seed.seed, checkpoint, int(mark["iteration"]), steps, done=steps >= budget)
+    return SeedStart(seed.seed, checkpoint, int(mark["iteration"]), steps,
+                     done=steps >= budget or bool(mark.get("reached_bar", False)))

@@ -106,6 +106,9 @@ def _evaluation(line: dict[str, str], experiment: Experiment, columns: list[str]
 def _disk_status(seed: SeedFolder, row: SeedStatus, now: float) -> str:
     if row.env_steps >= row.budget:
         return "finished"
+    newest = seed.newest_complete()
+    if newest is not None and newest[1].get("reached_bar"):
+        return "finished"  # at the bar of training.stop_when
     progress = seed.folder / PROGRESS_FILE
     changed = progress.stat().st_mtime if progress.is_file() else seed.experiment_file.stat().st_mtime
     error = seed.folder / "error.txt"

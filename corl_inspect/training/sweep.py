@@ -187,7 +187,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     run_config = tune.RunConfig(
         name=experiment.name,
         storage_path=str(folder.parent),
-        stop={"env_steps_total": training.timesteps},
+        # at the budget, or at the bar when training.stop_when sets one (ExperimentPPO.meets_bar)
+        stop={"env_steps_total": training.timesteps, **({"reached_bar": 1} if training.stop_when else {})},
         # no num_to_keep: Tune's pruning races its own snapshots (see SeedFolder.prune_checkpoints)
         checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
@@ -236,7 +237,8 @@ def _seed_result(result, retries: dict[tuple[str, int], int], budget: int) -> Se
     # a trial that never started (the sweep was interrupted first) has no configuration
     variant, seed = trial_key(result.config) if result.config else _key_of_folder(Path(result.path).name)
     env_steps = int(metrics.get("env_steps_total", 0))
-    status = "ERROR" if result.error else "TERMINATED" if env_steps >= budget else "STOPPED"
+    finished = env_steps >= budget or bool(metrics.get("reached_bar"))
+    status = "ERROR" if result.error else "TERMINATED" if finished else "STOPPED"
     return SeedResult(seed=seed, status=status, folder=folder, iterations=int(metrics.get("training_iteration", 0)),
                       env_steps=env_steps, error=error, retries=retries.get((variant, seed), 0), variant=variant)
 
@@ -246,6 +248,8 @@ def summary(experiment: Experiment, results: list[SeedResult], seconds: float, f
              f"in {seconds:,.0f} s; run folder {folder}"]
     for r in sorted(results, key=lambda r: (r.variant, r.seed)):
         state = {"TERMINATED": "ok", "STOPPED": "stopped before its budget"}.get(r.status, f"FAILED: {r.error}")
+        if r.status == "TERMINATED" and r.env_steps < experiment.training.timesteps:
+            state += ", at the bar of training.stop_when"
         if r.retries:
             state += f" (retried {r.retries} time{'s' if r.retries > 1 else ''} after its process died)"
         lines.append(f"  {r.variant + ' ' if r.variant else ''}seed {r.seed}: {state}; {r.iterations} iterations, {r.env_steps:,} env steps; "
