@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import statistics
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,11 +29,13 @@ DEFAULTS = {
 
 
 def progress_files(folder: Path) -> dict[int, Path]:
-    """seed -> its progress.csv, in a results folder or a run folder."""
-    found = {int(p.stem.rsplit("_", 1)[1]): p for p in folder.glob("progress_seed_*.csv")}
-    found |= {int(p.parent.name.rsplit("_", 1)[1]): p for p in folder.glob("seed_*/progress.csv")}
+    """label -> its progress.csv, in a results folder, a run folder or a grid's variant folders."""
+    found = {f"seed {p.stem.rsplit('_', 1)[1]}": p for p in folder.glob("progress_seed_*.csv")}
+    found |= {f"seed {p.parent.name.rsplit('_', 1)[1]}": p for p in folder.glob("seed_*/progress.csv")}
+    found |= {f"{p.parent.parent.name} seed {p.parent.name.rsplit('_', 1)[1]}": p
+              for p in folder.glob("*/seed_*/progress.csv") if not p.parent.parent.is_symlink()}
     if not found:
-        raise SystemExit(f"{folder}: no progress_seed_<s>.csv or seed_<s>/progress.csv in it")
+        raise SystemExit(f"{folder}: no progress_seed_<s>.csv, seed_<s>/progress.csv or <variant>/seed_<s>/progress.csv")
     return dict(sorted(found.items()))
 
 
@@ -40,7 +43,13 @@ def first_at_bar(path: Path, bar: tuple[float, float, float]) -> tuple[int, floa
     """(env steps, wall s) of the first row whose evaluation meets the bar; None if none does."""
     inspected, delta_v, success = bar
     with path.open(newline="") as f:
-        for row in csv.DictReader(f):
+        reader = csv.DictReader(f)
+        needed = ["env_steps", "wall_s", "eval/inspected_fraction", "eval/delta_v", "eval/rate_success"]
+        missing = [c for c in needed if c not in (reader.fieldnames or [])]
+        if missing:
+            raise SystemExit(f"{path}: no column {', '.join(missing)} (an in-training evaluation with the "
+                             "inspection metrics is needed)")
+        for row in reader:
             if not row.get("eval/inspected_fraction"):
                 continue  # no evaluation at this iteration
             if (float(row["eval/inspected_fraction"]) >= inspected and float(row["eval/delta_v"]) <= delta_v
@@ -57,21 +66,21 @@ def main() -> None:
     chosen = {"binary": args.binary, "blinn_phong": args.blinn_phong}
     if all(v is None for v in chosen.values()):
         chosen = {m: [ROOT / f for f in folders] for m, folders in DEFAULTS.items()}
-    print(f"{'folder':<44} {'seed':>4} {'env steps':>10} {'wall [min]':>10}")
+    print(f"{'folder':<36} {'seed':<16} {'env steps':>11} {'wall [min]':>10}")
     for model, folders in chosen.items():
         for folder in folders or []:
             reached = []
             files = progress_files(folder)
-            for seed, path in files.items():
+            for label, path in files.items():
                 hit = first_at_bar(path, BARS[model])
                 reached.append(hit)
                 steps, wall = (f"{hit[0]:,}", f"{hit[1] / 60:.1f}") if hit else ("not reached", "")
-                print(f"{folder.name:<44} {seed:>4} {steps:>10} {wall:>10}")
+                print(f"{folder.name:<36} {label:<16} {steps:>11} {wall:>10}")
             met = [h for h in reached if h]
-            if met:
-                print(f"{folder.name + ': ' + model + ' bar':<44} {f'{len(met)}/{len(files)}':>4} "
-                      f"{f'median {sorted(h[0] for h in met)[len(met) // 2]:,}':>10} "
-                      f"{f'max {max(h[1] for h in met) / 60:.1f}':>10}")
+            print(f"  {model} bar met by {len(met)} of {len(files)}" + (
+                f"; env steps median {statistics.median(h[0] for h in met):,.0f}, wall median "
+                f"{statistics.median(h[1] for h in met) / 60:.1f} min, max {max(h[1] for h in met) / 60:.1f} min"
+                if met else ""))
 
 
 if __name__ == "__main__":

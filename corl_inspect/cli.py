@@ -80,8 +80,13 @@ def _train(args) -> int:
             experiment = load_experiment(args.experiment, [*overrides, f"training.timesteps={budget}"])
     from corl_inspect.training.sweep import train
 
-    results = train(experiment, Path(args.output), address=args.address, resume=args.resume, quiet=not args.verbose,
-                    insecure_cluster=args.insecure_cluster, grid_options=args.grid)
+    try:
+        results = train(experiment, Path(args.output), address=args.address, resume=args.resume,
+                        quiet=not args.verbose, insecure_cluster=args.insecure_cluster, grid_options=args.grid)
+    except KeyboardInterrupt:  # before Tune took over Ctrl-C (planning, Ray's start) or a second one
+        print(f"interrupted: `corl-inspect train ... --output {args.output} --resume` goes on from each seed's newest "
+              "checkpoint", file=sys.stderr)
+        return 130
     if any(r.status == "ERROR" for r in results):
         return 1
     return 130 if any(r.status == "STOPPED" for r in results) else 0  # 130: stopped by Ctrl-C, as shells say

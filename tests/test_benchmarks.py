@@ -29,6 +29,7 @@ def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
     done = subprocess.run([sys.executable, "benchmarks/time_to_result.py", "--binary", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    seed3 = next(line for line in done.stdout.splitlines() if line.split()[1:2] == ["3"])
-    assert seed3.split()[2:] == ["20,000", "2.5"], done.stdout
-    assert "not reached" in next(line for line in done.stdout.splitlines() if line.split()[1:2] == ["4"])
+    seed3 = next(line for line in done.stdout.splitlines() if line.split()[1:3] == ["seed", "3"])
+    assert seed3.split()[3:] == ["20,000", "2.5"], done.stdout
+    assert "not reached" in next(line for line in done.stdout.splitlines() if line.split()[1:3] == ["seed", "4"])
+    assert "binary bar met by 1 of 2; env steps median 20,000, wall median 2.5 min" in done.stdout

@@ -8,46 +8,49 @@ from plugins.inspection.geometry import in_view
 from plugins.inspection.illumination import binary_lit, blinn_phong_usable
 from plugins.inspection.points import deserno_points
 from plugins.inspection.sun import sun_direction
+from tests.conftest import EXPERIMENTS
 
 R, AU = 10.0, 1.496e11
 LIGHT = dict(ambient=np.full(3, 0.4), diffuse=np.array([0.1, 0.1, 0.3]), specular=np.full(3, 1.0), shininess=100.0)
 DARK, BRIGHT = 0.2, 0.83
 
 
-def reference(points, positions, suns, inspected, blinn_phong):
-    usable = in_view(points, positions, R) & binary_lit(points, suns, R, AU)
+def reference(points, positions, suns, inspected, blinn_phong, radius=R):
+    usable = in_view(points, positions, radius) & binary_lit(points, suns, radius, AU)
     if blinn_phong:
-        usable &= blinn_phong_usable(points, R, positions, suns, LIGHT["ambient"], LIGHT["diffuse"],
+        usable &= blinn_phong_usable(points, radius, positions, suns, LIGHT["ambient"], LIGHT["diffuse"],
                                      LIGHT["specular"], LIGHT["shininess"], DARK, BRIGHT)
     return inspected | usable
 
 
-def compiled(points, positions, suns, inspected, blinn_phong):
+def compiled(points, positions, suns, inspected, blinn_phong, radius=R):
     coeffs = np.unique(np.stack([LIGHT["ambient"], LIGHT["diffuse"], LIGHT["specular"]], axis=1), axis=0)
     out = inspected.copy()
-    counts = inspect_pairs(points, positions, suns, R, AU, out, blinn_phong, coeffs, LIGHT["shininess"], DARK, BRIGHT)
+    counts = inspect_pairs(points, positions, suns, radius, AU, out, blinn_phong, coeffs, LIGHT["shininess"], DARK,
+                           BRIGHT)
     np.testing.assert_array_equal(counts, out.sum(axis=1))
     return out
 
 
-def states(rng, count):
+def states(rng, count, radius=R):
     positions = rng.normal(size=(count, 3))
-    positions *= rng.uniform(10.5, 300, (count, 1)) / np.linalg.norm(positions, axis=1, keepdims=True)
+    positions *= rng.uniform(1.05 * radius, 30 * radius, (count, 1)) / np.linalg.norm(positions, axis=1, keepdims=True)
     suns = sun_direction(rng.uniform(0, 2 * np.pi, count))
     return positions, suns
 
 
 @pytest.mark.parametrize("blinn_phong", [False, True], ids=["binary", "blinn_phong"])
-@pytest.mark.parametrize("num_points", [99, 400])
-def test_pair_for_pair_equal_to_the_numpy_references_on_random_states(blinn_phong, num_points):
+@pytest.mark.parametrize("num_points, radius", [(99, R), (400, R), (99, 7.3)])
+def test_pair_for_pair_equal_to_the_numpy_references_on_random_states(blinn_phong, num_points, radius):
     rng = np.random.default_rng(num_points + blinn_phong)
-    points = deserno_points(num_points, R)
-    positions, suns = states(rng, 4000)
+    points = deserno_points(num_points, radius)
+    positions, suns = states(rng, 4000, radius)
     inspected = rng.random((4000, len(points))) < 0.3
-    got = compiled(points, positions, suns, inspected, blinn_phong)
-    want = reference(points, positions, suns, inspected, blinn_phong)
+    got = compiled(points, positions, suns, inspected, blinn_phong, radius)
+    want = reference(points, positions, suns, inspected, blinn_phong, radius)
     np.testing.assert_array_equal(got, want)
-    assert 0.35 < got.mean() < 0.95  # the cases are mixed, not all or nothing
+    new = (got & ~inspected).sum() / (~inspected).sum()
+    assert (0.03 if blinn_phong else 0.15) < new < 0.6, new  # the cases are mixed, not all or nothing
 
 
 @pytest.mark.parametrize("blinn_phong", [False, True], ids=["binary", "blinn_phong"])
@@ -82,3 +85,34 @@ def test_an_inspected_point_stays_inspected_and_others_are_untouched():
     got = compiled(points, positions, suns, inspected, False)
     np.testing.assert_array_equal(got[0], inspected[0])
     assert got[1].sum() > 20
+
+
+def test_the_camera_in_the_env_under_coloured_light_matches_the_references():
+    """The sensor's own light constants (products, distinct channels) under a coloured light and
+    material, stepped in the env: each step's newly inspected points are the references'."""
+    import corl_inspect
+    from corl_inspect.load import load_experiment
+
+    light = {"ambient": [0.9, 1.0, 0.8], "diffuse": [1.0, 0.7, 1.0], "specular": [1.0, 1.0, 0.6]}
+    material = {"ambient": [0.3, 0.4, 0.35], "diffuse": [0.2, 0.1, 0.3], "specular": [0.9, 1.0, 1.0], "shininess": 40.0}
+    camera = "env.sensors.camera.illumination"
+    experiment = load_experiment(EXPERIMENTS / "quickstart_blinn_phong.yaml", [
+        f"{camera}.light={light}", f"{camera}.material={material}", f"{camera}.too_dark=0.25"])
+    env = corl_inspect.make_env(experiment, num_envs=64, seed=0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    ka, kd, ks = (np.multiply(material[k], light[k]) for k in ("ambient", "diffuse", "specular"))
+    new_points = 0
+    for _ in range(80):
+        before = env.pipeline.last_signals["camera"]["inspected"].copy()
+        env.step(rng.uniform(-1, 1, (64, 3)))
+        signals = env.pipeline.last_signals
+        sim, points = signals["sim"], signals["camera"]["points"][0]
+        running = signals["episode"]["step"] > 0
+        usable = (in_view(points, sim["position"], R) & binary_lit(points, sim["sun_direction"], R, AU)
+                  & blinn_phong_usable(points, R, sim["position"], sim["sun_direction"], ka, kd, ks,
+                                       material["shininess"], 0.25, 0.83))
+        got = signals["camera"]["inspected"]
+        np.testing.assert_array_equal(got[running], (before | usable)[running])
+        new_points += (got & ~before)[running].sum()
+    assert new_points > 100

@@ -223,6 +223,12 @@ def test_stop_when_ends_a_seed_at_the_first_evaluation_at_the_bar(ray_session, t
                                     "training.stop_when={inspected_fraction: {at_least: 2.0}}"])
     result, = train(never, tmp_path / "never", printer=lines.append)
     assert result.status == "TERMINATED" and result.env_steps >= 720 and result.iterations == 3
+    # a grid whose base has no bar: the variant that sets one stops at it, the other at the budget
+    base = load_experiment(SMOKE, ["training.timesteps=720", "training.evaluation.every=2"])
+    results = train(base, tmp_path / "grid", printer=lines.append,
+                    grid_options=["training.stop_when={},{rate_success: {at_least: 0.0}}"])
+    assert sorted((r.iterations, r.at_bar, r.status) for r in results) == [(2, True, "TERMINATED"),
+                                                                            (3, False, "TERMINATED")], results
 
 
 def test_stop_when_names_what_it_may_read():

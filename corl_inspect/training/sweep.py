@@ -31,13 +31,14 @@ QUIET_ENV = {"RAY_BACKEND_LOG_LEVEL": "fatal", "TUNE_DISABLE_AUTO_CALLBACK_LOGGE
 @dataclass
 class SeedResult:
     seed: int
-    status: str  # TERMINATED (at its budget), STOPPED (interrupted before it: --resume goes on) or ERROR
+    status: str  # TERMINATED (at its budget or its bar), STOPPED (interrupted before: --resume goes on) or ERROR
     folder: Path
     iterations: int
     env_steps: int
     error: str | None
     retries: int = 0  # restarts after the trial's process died
     variant: str = ""  # its grid variant
+    at_bar: bool = False  # finished at the bar of training.stop_when (before its budget)
 
 
 def trial_cpus(experiment: Experiment) -> int:
@@ -187,8 +188,9 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     run_config = tune.RunConfig(
         name=experiment.name,
         storage_path=str(folder.parent),
-        # at the budget, or at the bar when training.stop_when sets one (ExperimentPPO.meets_bar)
-        stop={"env_steps_total": training.timesteps, **({"reached_bar": 1} if training.stop_when else {})},
+        # at the budget, or at the bar of training.stop_when (ExperimentPPO.meets_bar; 0 without one, so a
+        # grid's variants may each set their own)
+        stop={"env_steps_total": training.timesteps, "reached_bar": 1},
         # no num_to_keep: Tune's pruning races its own snapshots (see SeedFolder.prune_checkpoints)
         checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
@@ -206,7 +208,8 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                        tune_config=tune.TuneConfig(trial_dirname_creator=trial_dir_name, trial_name_creator=trial_dir_name))
     grid_result = tuner.fit()
     view.close()
-    results = [_seed_result(r, recorder.retries, training.timesteps) for r in grid_result] + skipped
+    by_key = {u.key: u for u in units}
+    results = [_seed_result(r, recorder.retries, by_key) for r in grid_result] + skipped
     printer(summary(experiment, results, time.perf_counter() - start, folder))
     if any(r.status == "STOPPED" for r in results):
         printer(f"stopped before the budget: `corl-inspect train ... --output {folder.parent} --resume` goes on from "
@@ -215,10 +218,11 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
 
 
 def _finished_result(unit: Unit) -> SeedResult:
-    """A seed already at its budget, as the summary reports it."""
+    """A seed already at its budget or its bar, as the summary reports it."""
     start = unit.start
     return SeedResult(seed=start.seed, status="TERMINATED", folder=unit.folder / seed_dir_name(start.seed),
-                      iterations=start.iteration, env_steps=start.env_steps, error=None, variant=unit.variant)
+                      iterations=start.iteration, env_steps=start.env_steps, error=None, variant=unit.variant,
+                      at_bar=start.env_steps < unit.experiment.training.timesteps)
 
 
 def _key_of_folder(name: str) -> tuple[str, int]:
@@ -227,7 +231,7 @@ def _key_of_folder(name: str) -> tuple[str, int]:
     return variant, int(seed_dir.removeprefix(SEED_PREFIX))
 
 
-def _seed_result(result, retries: dict[tuple[str, int], int], budget: int) -> SeedResult:
+def _seed_result(result, retries: dict[tuple[str, int], int], units: dict[tuple[str, int], Unit]) -> SeedResult:
     metrics = result.metrics or {}
     folder = Path(result.path).resolve()  # in a grid, through Tune's link: <variant>/seed_<s>
     error = None
@@ -236,11 +240,15 @@ def _seed_result(result, retries: dict[tuple[str, int], int], budget: int) -> Se
         error = next((line for line in reversed(text) if line.strip()), repr(result.error))
     # a trial that never started (the sweep was interrupted first) has no configuration
     variant, seed = trial_key(result.config) if result.config else _key_of_folder(Path(result.path).name)
-    env_steps = int(metrics.get("env_steps_total", 0))
-    finished = env_steps >= budget or bool(metrics.get("reached_bar"))
+    unit = units[(variant, seed)]
+    # a trial that never started (interrupted first) is where its plan put it
+    iterations = int(metrics.get("training_iteration", unit.start.iteration))
+    env_steps = int(metrics.get("env_steps_total", unit.start.env_steps))
+    at_bar = bool(metrics.get("reached_bar")) and env_steps < unit.experiment.training.timesteps
+    finished = env_steps >= unit.experiment.training.timesteps or at_bar
     status = "ERROR" if result.error else "TERMINATED" if finished else "STOPPED"
-    return SeedResult(seed=seed, status=status, folder=folder, iterations=int(metrics.get("training_iteration", 0)),
-                      env_steps=env_steps, error=error, retries=retries.get((variant, seed), 0), variant=variant)
+    return SeedResult(seed=seed, status=status, folder=folder, iterations=iterations, env_steps=env_steps,
+                      error=error, retries=retries.get((variant, seed), 0), variant=variant, at_bar=at_bar)
 
 
 def summary(experiment: Experiment, results: list[SeedResult], seconds: float, folder: Path) -> str:
@@ -248,7 +256,7 @@ def summary(experiment: Experiment, results: list[SeedResult], seconds: float, f
              f"in {seconds:,.0f} s; run folder {folder}"]
     for r in sorted(results, key=lambda r: (r.variant, r.seed)):
         state = {"TERMINATED": "ok", "STOPPED": "stopped before its budget"}.get(r.status, f"FAILED: {r.error}")
-        if r.status == "TERMINATED" and r.env_steps < experiment.training.timesteps:
+        if r.status == "TERMINATED" and r.at_bar:
             state += ", at the bar of training.stop_when"
         if r.retries:
             state += f" (retried {r.retries} time{'s' if r.retries > 1 else ''} after its process died)"

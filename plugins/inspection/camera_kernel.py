@@ -3,8 +3,11 @@ test of every (copy, point) pair in one pass, without (E, N) temporaries.
 
 The same arithmetic as the numpy functions it replaces in the camera (`geometry.in_view`,
 `illumination.binary_lit`, `illumination.blinn_phong_usable`), which stay as the readable
-references the tests hold it to: a pair is tested only while it is not yet inspected, the cone
-first, then the shadow, then the light model, so most pairs cost one dot product.
+references the tests hold it to, pair for pair. The cone and the shadow are computed for every
+pair in a branch-free loop (vectorised by the compiler); the Blinn-Phong test only for the pairs
+in view, lit and not yet inspected. Equality assumes numpy's float power and the C library's
+`pow` agree, as they do on this project's machines for the experiments' shininess (numpy
+special-cases exponents 2 and 0.5, and has its own AVX-512 power).
 """
 from __future__ import annotations
 
@@ -35,7 +38,7 @@ def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius
     for c in range(coeffs.shape[0]):
         intensity = coeffs[c, 0] + coeffs[c, 1] * diffuse_term + coeffs[c, 2] * specular_term
         intensity = min(max(intensity, 0.0), 1.0)
-        if intensity < too_dark or intensity > too_bright:
+        if not (too_dark <= intensity <= too_bright):  # NaN is unusable, as in the reference
             return False
     return True
 

@@ -7,8 +7,9 @@ index), one row at a time in machine code: a row costs microseconds where the ba
 version pays tens of array calls per Lloyd iteration. That version stays as the readable
 reference the tests hold this one to.
 
-`IncrementalClusters` is the incremental method (`clustering_incremental` documents it); its
-per-row update is compiled here beside the Lloyd loop it starts from.
+`incremental_rows` is the incremental method's update (the cluster sensor's `method:
+incremental`, documented there), compiled here beside the Lloyd loop whose full-set clustering
+(`full_set_clusters`) it starts from.
 """
 from __future__ import annotations
 

@@ -25,7 +25,7 @@ def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> n
     A point p is in view from p_a when `dot(p_a / |p_a|, p) >= r_c^2 / |p_a|`, the paper's
     inequality simplified; multiplied through by |p_a| it is `dot(p_a, p) >= r_c^2`.
     """
-    return dot_pairs(positions, points) >= chief_radius**2
+    return dot_pairs(positions, points) >= chief_radius * chief_radius  # r * r: the kernel's rounding
 
 
 def ray_sphere_hits(
@@ -45,7 +45,7 @@ def ray_sphere_hits(
     """
     offset = origins - center
     b = dot_pairs(directions, offset)
-    c = dot_rows(offset, offset) - radius**2
+    c = dot_rows(offset, offset) - radius * radius
     disc = b * b - c
     root = np.sqrt(np.maximum(disc, 0.0))
     # the roots span [near, far] = [-b - root, -b + root]; it meets (eps, length] iff
