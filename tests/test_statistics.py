@@ -64,3 +64,27 @@ def test_curve_intervals_agree_with_pointwise_rliable_iqm():
         alone = iqm_interval(values[:, p:p + 1], reps=400)
         assert point[p] == pytest.approx(alone.value)
         assert low[p] <= point[p] <= high[p]
+
+
+@pytest.mark.parametrize("shape, kind", [((10, 100), "normal"), ((2, 100), "normal"), ((4, 37), "gamma"),
+                                         ((3, 1), "normal"), ((10, 100), "integers"), ((6, 50), "constant seed")])
+def test_the_vectorised_bootstrap_gives_rliables_numbers_to_the_last_bit(shape, kind):
+    """The library's own computation (one Python call per resample) is the reference: the same
+    point, low and high exactly, including ties (integer scores) and a seed of constant scores;
+    and numpy's global generator is left as it was."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    rng = np.random.default_rng(len(kind) + shape[1])
+    scores = {"normal": lambda: rng.normal(size=shape) * 5 + 10, "gamma": lambda: rng.gamma(2.0, 1.0, size=shape),
+              "integers": lambda: rng.integers(0, 5, shape).astype(float),
+              "constant seed": lambda: np.vstack([np.full((1, shape[1]), 3.0),
+                                                  rng.normal(size=(shape[0] - 1, shape[1]))])}[kind]()
+    np.random.seed(123)
+    state = np.random.get_state()[1].copy()
+    got = iqm_interval(scores, reps=3000, seed=11, chunk=700)  # a chunk that does not divide the reps
+    assert (np.random.get_state()[1] == state).all()
+    np.random.seed(11)
+    point, interval = rly.get_interval_estimates({"s": scores}, lambda x: np.array([metrics.aggregate_iqm(x)]),
+                                                 reps=3000, confidence_interval_size=0.95)
+    assert (got.value, got.low, got.high) == (point["s"][0], interval["s"][0, 0], interval["s"][1, 0])
