@@ -61,3 +61,26 @@ def test_log_std_cap_schedule_is_flat_then_linear_then_flat():
     with pytest.raises(Exception, match="must be below end_steps"):
         load_experiment(["experiments/smoke.yaml"], overrides=[
             "algorithm.max_log_std={start: -1, end: -2, start_steps: 10, end_steps: 10}"])
+
+
+@pytest.mark.parametrize("overrides", [[], ["algorithm.free_log_std=true"], ["algorithm.separate_critic=false"],
+                                       ["algorithm.initial_log_std=-1.0"]], ids=["default", "free", "shared", "cap"])
+def test_the_lean_deterministic_policy_is_rllibs_inference_to_the_last_bit(overrides):
+    """The evaluation's policy against RLlib's own path (forward_inference, then the inference
+    distribution made deterministic), on batches of several sizes; with a log-std cap too."""
+    from corl_inspect.policy import deterministic_policy
+
+    module = _module(*overrides)
+    if overrides == ["algorithm.initial_log_std=-1.0"]:
+        module.log_std_cap.fill_(-2.0)  # a cap below the noise: only the log-std changes
+    dist_cls = module.get_inference_action_dist_cls()
+    policy = deterministic_policy(module)
+    rng = np.random.default_rng(3)
+    for size in (1, 7, 100):
+        obs = rng.normal(size=(size, 11)) * 2
+        with torch.no_grad():
+            out = module.forward_inference({Columns.OBS: torch.as_tensor(obs, dtype=torch.float32)})
+            want = dist_cls.from_logits(out[Columns.ACTION_DIST_INPUTS]).to_deterministic().sample().numpy()
+        got = policy(obs)
+        assert got.shape == (size, 3) and got.dtype == want.dtype
+        np.testing.assert_array_equal(got, want)
