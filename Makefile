@@ -95,6 +95,17 @@ ablation-quickstart_deadband: install
 	for v in runs/ablation_quickstart_deadband/*/eval; do n=$$(basename $$(dirname $$v)); \
 	   case $$n in *@*) continue;; esac; cp $$v/summary.md results/ablations/quickstart_deadband_grid/summary_$$n.md; done
 
+# Issue 16's check of the incremental cluster method: it and the quickstart on the same four seeds,
+# evaluated and compared (about 50 minutes on 2 cores).
+.PHONY: ablation-quickstart_incremental_cluster
+ablation-quickstart_incremental_cluster: install
+	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_incremental_cluster.yaml --output runs
+	$(VENV)/bin/corl-inspect evaluate runs/ablation_quickstart_incremental_cluster --episodes 100
+	$(VENV)/bin/corl-inspect train experiments/quickstart.yaml --seeds 0 1 2 3 --output runs/quickstart_4_seeds
+	$(VENV)/bin/corl-inspect evaluate runs/quickstart_4_seeds/quickstart --episodes 100
+	$(VENV)/bin/corl-inspect compare runs/ablation_quickstart_incremental_cluster runs/quickstart_4_seeds/quickstart \
+	   --output runs/ablation_quickstart_incremental_cluster_compare
+
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 compare-results: install
