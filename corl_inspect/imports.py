@@ -65,6 +65,10 @@ def experiment_modules(paths: Sequence[str | Path], overrides: Sequence[str] = (
     if not isinstance(listed, list) or not all(isinstance(m, str) for m in listed):
         raise ExperimentError("plugins must be a list of module names or .py files", file=origin_of(origins, ("plugins",)),
                               key="plugins", given=listed, allowed="e.g. [plugins.inspection, my_plugins.py]")
-    source = origin_of(origins, ("plugins",)) or "the experiment"
-    return [ModuleSource(name, ", and ".join(f"{source}: plugins" if why == "plugins" else why for why in reasons),
-                         module_location(name)) for name, reasons in import_order(listed)]
+    listing = origin_of(origins, ("plugins",)) or "the experiment"
+
+    def why(name: str, reason: str) -> str:
+        return f"{origins.get(('plugins', name), listing)}: plugins" if reason == "plugins" else reason
+
+    return [ModuleSource(name, ", and ".join(why(name, r) for r in reasons), module_location(name))
+            for name, reasons in import_order(listed)]

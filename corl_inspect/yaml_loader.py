@@ -69,6 +69,8 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
     if isinstance(data, dict) and "plugins" in data:
         data["plugins"] = _plugin_paths(data["plugins"], path.parent)
     origins = {p: file for p in leaf_paths(data)}
+    if isinstance(data, dict) and isinstance(data.get("plugins"), list):  # each entry's own file
+        origins.update({("plugins", m): file for m in data["plugins"] if isinstance(m, str)})
     if isinstance(data, dict) and "extends" in data:
         bases = data.pop("extends")
         bases = [bases] if isinstance(bases, str) else bases
@@ -95,6 +97,8 @@ def _merge_files(base: dict, overlay: Any, base_origins: Origins, overlay_origin
     data, origins = merge(base, overlay, base_origins, overlay_origins)
     if isinstance(inherited, list) and isinstance(data, dict) and isinstance(data.get("plugins"), list):
         data["plugins"] = [*inherited, *(m for m in data["plugins"] if m not in inherited)]
+        # an entry keeps the file that listed it first (`check --list-modules` names it)
+        origins.update({p: o for p, o in base_origins.items() if p[:1] == ("plugins",) and len(p) == 2})
     return data, origins
 
 

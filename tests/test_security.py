@@ -84,6 +84,9 @@ def test_check_lists_the_modules_before_importing_them(tmp_path):
     lines = done.stdout.splitlines()
     stranger = next(line for line in lines if "strangers.rewards" in line)
     assert str(package / "rewards.py") in stranger and "from_elsewhere.yaml: plugins" in stranger
+    # an entry the file inherits (and lists again) is credited to the file that listed it first
+    inherited = next(line for line in lines if line.startswith("#   plugins.inspection "))
+    assert "inspection_binary.yaml: plugins" in inherited and "from_elsewhere" not in inherited, inherited
     assert any("corl_inspect.builtin_plugins" in line and "built in" in line for line in lines)
     # without --list-modules the list comes first (on stderr), then the import runs
     done = subprocess.run([sys.executable, "-m", "corl_inspect.cli", "check", str(experiment)],
