@@ -67,14 +67,20 @@ def random_orders(points, copies, steps, rng):
     return masks
 
 
+def episodes(num_points, copies, steps, seed):
+    """Chief points, masks along random inspection orders (T, copies, N), and the start flags
+    (T, copies): every copy starts at the first step."""
+    points = deserno_points(num_points, 10.0)
+    masks = random_orders(points, copies, steps, np.random.default_rng(seed))
+    started = np.zeros((steps, copies), dtype=bool)
+    started[0] = True
+    return points, masks, started
+
+
 @pytest.mark.parametrize("num_points", [100, 400])
 def test_agrees_with_the_plain_python_rule_along_random_orders(num_points):
-    rng = np.random.default_rng(num_points)
-    points = deserno_points(num_points, 10.0)
     steps = 40 if num_points == 100 else 60
-    masks = random_orders(points, 6, steps, rng)
-    started = np.zeros((steps, 6), dtype=bool)
-    started[0] = True
+    points, masks, started = episodes(num_points, 6, steps, num_points)
     got, _ = run_kernel(points, masks, started)
     labels0, _, _ = full_set_clusters(points, PPC, 100)
     for c in range(6):
@@ -84,11 +90,7 @@ def test_agrees_with_the_plain_python_rule_along_random_orders(num_points):
 
 
 def test_the_state_is_a_partition_of_the_uninspected_points_with_k_clusters():
-    rng = np.random.default_rng(1)
-    points = deserno_points(400, 10.0)
-    masks = random_orders(points, 8, 50, rng)
-    started = np.zeros((50, 8), dtype=bool)
-    started[0] = True
+    points, masks, started = episodes(400, 8, 50, 1)
     for t in (5, 20, 49):
         _, (labels, sums, counts) = run_kernel(points, masks[:t + 1], started[:t + 1])
         for c in range(8):
@@ -102,11 +104,7 @@ def test_the_state_is_a_partition_of_the_uninspected_points_with_k_clusters():
 
 
 def test_a_fresh_start_is_the_exact_clustering_and_a_restart_forgets_the_past():
-    rng = np.random.default_rng(2)
-    points = deserno_points(100, 10.0)
-    masks = random_orders(points, 4, 10, rng)
-    started = np.zeros((10, 4), dtype=bool)
-    started[0] = True
+    points, masks, started = episodes(100, 4, 10, 2)
     masks[0] = True  # the first step: nothing inspected yet
     masks[-1] = True  # the last step restarts every copy with nothing inspected
     started[-1] = True
