@@ -279,13 +279,14 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
                            timeout=300)
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     log = (tmp_path / "train.log").open("w")
-    process = subprocess.Popen([*command, "--timesteps", "4800", "--resume"], cwd=ROOT, env=env, stdout=log,
+    process = subprocess.Popen([*command, "--timesteps", "7200", "--resume"], cwd=ROOT, env=env, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline, killed = time.time() + 240, None
         while time.time() < deadline and process.poll() is None:
             rows = len(read_csv(seed_dir / "progress.csv")) if seed_dir.is_dir() else 0
-            if rows >= 8 and rows % 3 == 2:  # between two checkpoints: work to redo
+            # between two checkpoints, with work to redo and iterations left after it (30 in all)
+            if 8 <= rows <= 23 and rows % 3 == 2:
                 killed = _trial_pid(seed_dir, after_iteration=4)  # this session's trial
                 if killed is not None and killed != process.pid:
                     os.kill(killed, signal.SIGKILL)
@@ -301,7 +302,7 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     assert process.returncode == 0, said[-3000:]
     assert re.search(r"smoke seed 0: its process died \(.*\); retry 1 of 2, from checkpoint_\d+", said), said[-3000:]
     assert "retried 1 time after its process died" in said
-    progress = _assert_one_run(seed_dir, 4800)
+    progress = _assert_one_run(seed_dir, 7200)
     restarts = RunFolder(out / "smoke").seeds()[0].restarts()  # the resume, then the retry
     assert len(restarts) == 2 and "--resume" in restarts[0]["command"]
     assert restarts[1]["retry"] == 1 and restarts[1]["from_checkpoint"]
