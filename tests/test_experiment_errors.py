@@ -1,11 +1,12 @@
 """Every kind of bad experiment gets one clear error naming the file, the key and what is allowed."""
+import re
 import textwrap
 
 import pytest
 import yaml
 
 from corl_inspect import ExperimentError, load_experiment
-from tests.conftest import BINARY
+from tests.conftest import BINARY, EXPERIMENTS
 
 
 def write(tmp_path, name, text):
@@ -170,3 +171,46 @@ def test_a_later_file_replaces_values(tmp_path):
 def test_metric_of_an_unknown_info_key(tmp_path):
     err = error_of(child(tmp_path, "metrics: {fuel: {info: fuel_used, reduce: sum}}"))
     assert err.key == "metrics.fuel.info" and "delta_v" in err.allowed
+
+
+@pytest.mark.parametrize("override, problem", [
+    ("metrics.r={info: time, reduce: last}", "metrics.r: every episode row has a column of this name"),
+    ("metrics.outcome={info: time, reduce: last}", "metrics.outcome: every episode row"),
+    ("metrics.length={info: time, reduce: last}", "metrics.length: every episode row"),
+    ("env.info.episode=sim.time", "env.info.episode: the env writes this info key itself"),
+    ("env.info.reward_terms=sim.time", "env.info.reward_terms: the env writes"),
+    ("env.info._x=sim.time", "env.info._x: the env writes"),
+])
+def test_names_the_env_itself_writes_are_refused(override, problem):
+    with pytest.raises(ExperimentError, match=re.escape(problem)):
+        load_experiment(EXPERIMENTS / "smoke.yaml", [override])
+
+
+def test_a_reward_whose_sum_takes_a_filters_metric_name_is_blamed(tmp_path):
+    with pytest.raises(ExperimentError, match=r"env\.rewards\.interventions: the reward term 'interventions' is "
+                                              r"summed per episode as 'reward_interventions', a name already taken by "
+                                              r"a filter's metric"):
+        load_experiment(EXPERIMENTS / "quickstart_rta.yaml", [
+            "env.filters={reward: {plugin: inspection_rta, control: thrusters.force, position: sim.position, "
+            "velocity: sim.velocity, crash: crash, lost: lost, speed_limit: {base: 0.2, per_distance: 0.002054}, "
+            "brake_margin: 0.1, rest_margin: 0.5}}",
+            "env.rewards.interventions={plugin: weighted_signal, source: reward.correction, weight: -0.1}"])
+
+
+def test_yaml_merge_keys_may_be_overridden_and_a_base_must_be_a_mapping(tmp_path):
+    merged = tmp_path / "merged.yaml"
+    merged.write_text(f"name: merged\nextends: {EXPERIMENTS / 'smoke.yaml'}\nenv:\n  rewards:\n"
+                      "    delta_v: &dv {plugin: delta_v, source: sim.delta_v, weight: 0.01}\n"
+                      "    other: {<<: *dv, weight: 0.02}\n")
+    assert load_experiment(merged).parameter("rewards.other.weight") == 0.02
+    (tmp_path / "scalar.yaml").write_text("5\n")
+    child = tmp_path / "child.yaml"
+    child.write_text(f"name: c\nextends: [{EXPERIMENTS / 'smoke.yaml'}, scalar.yaml]\n")
+    with pytest.raises(ExperimentError, match=r"scalar\.yaml: an extended file must hold a mapping"):
+        load_experiment(child)
+
+
+def test_a_nested_parameter_error_lists_that_models_keys_without_plugin():
+    with pytest.raises(ExperimentError) as err:
+        load_experiment(EXPERIMENTS / "smoke.yaml", ["env.simulator.initial.foo=1"])
+    assert "allowed: keys radius," in str(err.value) and "plugin" not in str(err.value).split("allowed:")[1]

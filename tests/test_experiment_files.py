@@ -5,7 +5,7 @@ import pytest
 from corl_inspect import ExperimentError, load_experiment
 from corl_inspect.cli import main
 from tests.conftest import EXPERIMENTS
-from tests.test_plugin_authors import BAD_PLUGINS
+from tests.test_plugin_outputs import BAD_PLUGINS
 
 
 # --- experiment files ---------------------------------------------------------------------------

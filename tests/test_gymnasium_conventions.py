@@ -167,3 +167,26 @@ def test_stable_baselines3_ppo_trains_on_the_vector_env_through_the_adapter():
     assert dones.any()
     env.env_method("set_parameter", "rewards.delta_v.weight", 0.05)
     assert env.env.get_parameter("rewards.delta_v.weight") == 0.05
+
+
+def test_gymnasium_make_vec_builds_the_batched_env():
+    import gymnasium as gym
+
+    from corl_inspect import GYM_ID
+
+    env = gym.make_vec(GYM_ID, num_envs=4, vectorization_mode="vector_entry_point", experiment=str(EXPERIMENTS / "smoke.yaml"))
+    assert isinstance(env.unwrapped, ExperimentVectorEnv) and env.num_envs == 4
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (4, 11)
+
+
+def test_the_single_env_names_a_non_finite_action_without_copies():
+    import gymnasium as gym
+
+    from corl_inspect import GYM_ID
+
+    env = gym.make(GYM_ID, experiment=str(EXPERIMENTS / "smoke.yaml")).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"^the action contains NaN or inf \(\[0\.0, nan, 0\.0\]\)") as err:
+        env.step(np.array([0.0, np.nan, 0.0]))
+    assert "copies" not in str(err.value)

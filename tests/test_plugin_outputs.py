@@ -1,0 +1,113 @@
+"""A plugin's bad output (non-finite, wrong shape, wrong dtype) is one error naming the plugin and
+the file that configured it; when the output checks run (first, always, never)."""
+import re
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from corl_inspect import ExperimentError, ExperimentVectorEnv, PluginOutputError, load_experiment
+from corl_inspect.cli import main
+from tests.conftest import EXPERIMENTS
+
+
+BAD_PLUGINS = '''
+import numpy as np
+from gymnasium import spaces
+from corl_inspect.plugin import Done, Reward, Sensor
+
+
+class NanReward(Reward):
+    name = "nan_reward"
+
+    def compute(self, signals, dones):
+        out = np.zeros(self.num_envs)
+        out[-1] = np.nan
+        return out
+
+
+class WideReward(Reward):
+    name = "wide_reward"
+
+    def compute(self, signals, dones):
+        return np.zeros((self.num_envs, 1))
+
+
+class ShortSensor(Sensor):
+    name = "short_sensor"
+
+    def output_spaces(self):
+        return {"value": spaces.Box(-1.0, 1.0, (3,), np.float64)}
+
+    def measure(self, signals, started):
+        return {"value": np.zeros((self.num_envs, 5))}
+
+
+class FloatDone(Done):
+    name = "float_done"
+
+    def check(self, signals):
+        return np.zeros(self.num_envs)
+
+
+PLUGINS = (NanReward, WideReward, ShortSensor, FloatDone)
+'''
+
+BAD_CASES = {
+    "nan": ("rewards", "nan_reward", r"env\.rewards\.bad \(plugin 'nan_reward'\) returned a non-finite reward"),
+    "wide": ("rewards", "wide_reward", r"env\.rewards\.bad \(plugin 'wide_reward'\) returned an array of shape \(2, 1\)"),
+    "short": ("sensors", "short_sensor", r"env\.sensors\.bad \(plugin 'short_sensor'\), field 'value' has shape \(2, 5\); "
+              r"it declares \(3,\) per copy"),
+    "float_done": ("dones", "float_done", r"env\.dones\.bad \(plugin 'float_done'\) returned an array of shape \(2,\) "
+                   r"and dtype float64; a done returns \(2,\) bool"),
+}
+
+
+def _bad_experiment(folder: Path, case: str) -> Path:
+    (folder / "bad_plugins.py").write_text(BAD_PLUGINS)
+    section, plugin, _ = BAD_CASES[case]
+    path = folder / f"{case}.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: bad_{case}
+        extends: {EXPERIMENTS / 'smoke.yaml'}
+        plugins: [bad_plugins.py]
+        env:
+          {section}:
+            bad: {{plugin: {plugin}}}
+        """))
+    return path
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CASES))
+def test_a_bad_plugin_output_is_one_error_naming_the_plugin(case, tmp_path, capsys):
+    path = _bad_experiment(tmp_path, case)
+    message = BAD_CASES[case][2]
+    assert main(["check", str(path)]) == 2  # check steps the env with every output checked
+    errors = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("#")]  # "#": the imports
+    assert len(errors) == 1 and errors[0].startswith(f"error: {path}: "), errors  # the file that configured it
+    assert re.search(message, errors[0]), errors
+    env = ExperimentVectorEnv(load_experiment(path), num_envs=2)
+    with pytest.raises(PluginOutputError, match=message):
+        env.reset(seed=0)
+        env.step(np.zeros((2, 3)))
+
+
+def test_a_non_finite_reward_is_refused_even_with_output_checks_off(tmp_path):
+    path = _bad_experiment(tmp_path, "nan")
+    env = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=never"]), num_envs=2)
+    env.reset(seed=0)
+    with pytest.raises(PluginOutputError, match=r"nan_reward.*copies \[1\]"):
+        env.step(np.zeros((2, 3)))
+
+
+def test_output_checks_first_checks_once_always_every_step(tmp_path):
+    env = ExperimentVectorEnv(load_experiment(EXPERIMENTS / "smoke.yaml", ["env.check_outputs=always"]), num_envs=2)
+    assert env.pipeline.checks.mode == "always"
+    env.reset(seed=0)
+    assert all(env.pipeline.checks.due(w) for w in ("sensors.camera", "sensors.camera"))
+    first = ExperimentVectorEnv(load_experiment(EXPERIMENTS / "smoke.yaml"), num_envs=2)
+    first.reset(seed=0)  # the reset produced every plugin's first output: none is due again
+    assert not first.pipeline.checks.due("sensors.camera") and not first.pipeline.checks.due("rewards.delta_v")
+    with pytest.raises(ExperimentError, match="check_outputs"):
+        load_experiment(EXPERIMENTS / "smoke.yaml", ["env.check_outputs=sometimes"])
