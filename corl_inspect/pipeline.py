@@ -154,7 +154,8 @@ class Pipeline:
     def _filter(self, signals: Signals, idle: bool = False) -> dict[str, np.ndarray]:
         """The simulator's controls: the actuators', each filter in turn replacing those it guards,
         given the state before the step. Each filter's outputs become its signals; `idle` (at
-        reset, where nothing steps) passes the controls through and reports no intervention."""
+        reset, where nothing steps) passes the controls through and reports every other field as
+        zeros (no intervention, no correction)."""
         controls = {k: v for actuator_controls in signals.values() for k, v in actuator_controls.items()}
         if not self.filters:
             return controls
@@ -162,8 +163,9 @@ class Pipeline:
         signals["episode"] = {"step": self.steps}
         for f in self.filters:
             if idle:
-                out = {name: controls[name] for name in f.plugin.filtered_controls()}
-                out |= {"intervened": np.zeros(self.num_envs, dtype=bool), "correction": np.zeros(self.num_envs)}
+                out = {name: np.zeros((self.num_envs, *space.shape), space.dtype)
+                       for name, space in self.signal_spaces[f.key].items()}
+                out |= {name: controls[name] for name in f.plugin.filtered_controls()}
             else:
                 out = f.plugin.apply(signals)
                 self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])

@@ -295,3 +295,43 @@ def test_a_row_without_a_normal_is_no_loophole(model):
     x = np.zeros((1, 6))
     force, status = nearest_allowed(np.array([[0.3, 0.0, 0.0]]), *model.constraint_rows(x))
     assert status[0] == -1
+
+
+def test_in_shadow_mode_the_plant_gets_the_policys_force_and_the_filter_says_what_it_would_do():
+    """Shadow mode moves every copy exactly as with the filter switched off, reports no intervention,
+    and its `proposed_correction` is the correction the guarding filter makes from the same state."""
+    def env_with(*overrides):
+        env = make_env(load_experiment(RTA, list(overrides)), num_envs=50, seed=0)
+        return env, env.reset(seed=0)[0]
+
+    (shadow, obs_s), (off, obs_o), (guard, obs_g) = (env_with("env.filters.rta.shadow=true"),
+                                                     env_with("env.filters.rta.enabled=false"), env_with())
+    np.testing.assert_array_equal(obs_s, obs_g)
+    shadow.step(toward(obs_s))
+    guard.step(toward(obs_g))  # the same state before the step: the same nearest allowed force
+    proposed = shadow.pipeline.last_signals["rta"]["proposed_correction"]
+    assert (proposed > 0).sum() > 10
+    np.testing.assert_array_equal(proposed, guard.pipeline.last_signals["rta"]["correction"])
+    shadow.reset(seed=0)
+    proposed_any, outcomes = np.zeros(50, dtype=bool), set()
+    for _ in range(200):
+        obs_s, r_s, term_s, trunc_s, info = shadow.step(toward(obs_s))
+        obs_o, r_o, term_o, trunc_o, _ = off.step(toward(obs_o))
+        np.testing.assert_array_equal(obs_s, obs_o)
+        np.testing.assert_array_equal(term_s | trunc_s, term_o | trunc_o)
+        assert not info["rta_intervened"].any() and not info["rta_correction"].any()
+        proposed_any |= shadow.pipeline.last_signals["rta"]["proposed_correction"] > 0
+        outcomes |= set(info["outcome"][term_s | trunc_s])
+    assert "crash" in outcomes and proposed_any.sum() > 10
+
+
+def test_the_shadow_experiment_pays_the_penalty_on_the_proposed_correction():
+    experiment = load_experiment(EXPERIMENTS / "ablation_quickstart_rta_shadow.yaml")
+    assert experiment.parameter("filters.rta.shadow") is True
+    env = make_env(experiment, num_envs=8, seed=0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        moved = ~env.pipeline.needs_reset  # a copy that restarts this step is paid nothing
+        obs, _, _, _, info = env.step(toward(obs))
+        proposed = env.pipeline.last_signals["rta"]["proposed_correction"]
+        np.testing.assert_allclose(info["reward_terms"]["meddling"], np.where(moved, -0.1 * proposed, 0.0))

@@ -41,18 +41,23 @@ class RtaParams(Params):
     safe_starts: bool = Field(False, description="an episode that starts outside the safe set is an error")
     enabled: bool = Field(True, description="false: every force passes unchanged (the policy alone, still "
                                             "flagging states outside the safe set)")
+    shadow: bool = Field(False, description="true: the filter finds the nearest allowed force but passes the "
+                                            "desired one (the policy alone, with `proposed_correction` saying how far "
+                                            "the filter would have moved it, N)")
 
 
 class InspectionRta(Filter):
-    """Outputs the filtered `force` (E, 3) N, `intervened` (E,), `correction` (E,) = |force - desired| N
-    and `outside` (E,): the state before the step was outside the safe set, where nothing is
-    guaranteed and the filter brakes (the brake command clipped to the thrust box)."""
+    """Outputs the filtered `force` (E, 3) N, `intervened` (E,), `correction` (E,) = |force - desired| N,
+    `proposed_correction` (E,) N, how far the nearest allowed force lies from the desired one (the
+    correction, or in shadow mode what it would have been), and `outside` (E,): the state before the
+    step was outside the safe set, where nothing is guaranteed and the filter brakes (the brake
+    command clipped to the thrust box)."""
 
     name = "inspection_rta"
     Params = RtaParams
     simulator_interface = GuardedPlant
     correction_label = "summed correction [N]"  # |u - u_desired| summed over the episode
-    tunable = ("enabled",)
+    tunable = ("enabled", "shadow")
 
     @classmethod
     def inputs(cls, params: RtaParams) -> dict[str, str]:
@@ -92,7 +97,8 @@ class InspectionRta(Filter):
 
     def output_spaces(self) -> dict[str, spaces.Box]:
         flag = spaces.Box(0, 1, (), np.bool_)
-        return {self._field: self._space, "intervened": flag, "correction": spaces.Box(0.0, np.inf, (), np.float64),
+        amount = spaces.Box(0.0, np.inf, (), np.float64)
+        return {self._field: self._space, "intervened": flag, "correction": amount, "proposed_correction": amount,
                 "outside": flag}
 
     def apply(self, signals: Signals) -> dict[str, np.ndarray]:
@@ -119,5 +125,9 @@ class InspectionRta(Filter):
             if none.any():
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
-        correction = np.linalg.norm(force - desired, axis=1)
-        return {self._field: force, "intervened": correction > 0, "correction": correction, "outside": outside}
+        proposed = np.linalg.norm(force - desired, axis=1)
+        if p.shadow:  # the policy's force goes to the plant; the filter only says what it would have done
+            return {self._field: desired, "intervened": np.zeros(len(x), dtype=bool), "correction": np.zeros(len(x)),
+                    "proposed_correction": proposed, "outside": outside}
+        return {self._field: force, "intervened": proposed > 0, "correction": proposed, "proposed_correction": proposed,
+                "outside": outside}
