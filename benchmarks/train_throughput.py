@@ -1,12 +1,14 @@
 """End-to-end PPO training speed (sampling + learning), RLlib against a minimal loop doing the same work.
 
-    .venv/bin/python benchmarks/train_throughput.py [--iterations-paper 8] [--iterations-tuned 4]
+    PYTHONPATH=. .venv/bin/python -m benchmarks.train_throughput [--iterations-paper 8] [--iterations-tuned 4]
+        [--connectors lean rllib]
 
 Two settings of the binary experiment: the paper's (1 env, batch 1500, minibatch 1500, 30 epochs)
 and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For each: env-steps/s
 of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread) and of
 `benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
-and the ratio. Time is measured from the first iteration's end, so set-up is left out.
+and the ratio; RLlib once per `--connectors` choice (`algorithm.connectors`: our lean sampling
+pipelines or RLlib's defaults). Time is measured from the first iteration's end, so set-up is left out.
 """
 from __future__ import annotations
 
@@ -30,8 +32,9 @@ SETTINGS = {
 }
 
 
-def experiment_for(s: dict):
-    return load_experiment(BINARY, [f"algorithm.num_envs_per_env_runner={s['num_envs']}",
+def experiment_for(s: dict, connectors: str = "lean"):
+    return load_experiment(BINARY, [f"algorithm.connectors={connectors}",
+                                    f"algorithm.num_envs_per_env_runner={s['num_envs']}",
                                     f"algorithm.train_batch_size={s['batch']}",
                                     f"algorithm.minibatch_size={s['minibatch']}",
                                     f"algorithm.num_epochs={s['epochs']}", "training.evaluation.every=0"])
@@ -56,6 +59,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations-paper", type=int, default=8)
     parser.add_argument("--iterations-tuned", type=int, default=4)
+    parser.add_argument("--connectors", nargs="+", default=["lean", "rllib"], choices=["lean", "rllib"])
     args = parser.parse_args()
     import ray
 
@@ -66,14 +70,15 @@ def main() -> None:
     _init_ray(None, quiet=True)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"torch {torch.__version__}, ray {ray.__version__}")
-    print(f"{'setting':<8} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
+    print(f"{'setting':<8} {'connectors':<10} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
     for name, s in SETTINGS.items():
         iterations = args.iterations_paper if name == "paper" else args.iterations_tuned
+        rllib = {c: rllib_rate(experiment_for(s, c), iterations) for c in args.connectors}
         experiment = experiment_for(s)
-        rllib = rllib_rate(experiment, iterations)
         minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations=1)  # warm-up
         minimal = minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations)
-        print(f"{name:<8} {rllib:>14,.0f} {minimal:>16,.0f} {rllib / minimal:>16.2f}")
+        for c, rate in rllib.items():
+            print(f"{name:<8} {c:<10} {rate:>14,.0f} {minimal:>16,.0f} {rate / minimal:>16.2f}", flush=True)
     ray.shutdown()
 
 

@@ -55,6 +55,9 @@ class AlgorithmSpec(Strict):
         default=None, description="the largest log-std the policy may use, lowered over training; none: no cap")
     num_env_runners: int = Field(ge=0, description="remote sampling workers (0: sample in the trial's process)")
     num_envs_per_env_runner: int = Field(gt=0, description="vector-env copies per runner")
+    connectors: Literal["lean", "rllib"] = Field(
+        default="lean", description="sampling's connector pipelines: lean (one piece each way, bit-identical "
+                                    "results) or rllib (RLlib's defaults)")
     rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")
 
     @model_validator(mode="after")

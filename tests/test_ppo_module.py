@@ -84,3 +84,27 @@ def test_the_lean_deterministic_policy_is_rllibs_inference_to_the_last_bit(overr
         got = policy(obs)
         assert got.shape == (size, 3) and got.dtype == want.dtype
         np.testing.assert_array_equal(got, want)
+
+
+def test_the_module_skips_rllibs_mode_switches_only_where_no_layer_depends_on_the_mode():
+    """Every forward gives what RLlib's own (switching) forward gives, and no forward touches the
+    mode; a module with a dropout layer keeps RLlib's switches."""
+    from ray.rllib.core.rl_module.torch.torch_rl_module import TorchRLModule
+
+    from corl_inspect.training.ppo_module import mode_free
+
+    module = _module("algorithm.initial_log_std=-1.0")
+    assert module._mode_free and mode_free(module)
+    obs = torch.as_tensor(np.random.default_rng(3).normal(size=(16, 11)), dtype=torch.float32)
+    for name in ("forward_exploration", "forward_inference", "forward_train"):
+        module.eval()
+        ours = getattr(module, name)({Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+        assert not module.training  # left as it was
+        theirs = getattr(TorchRLModule, name)(module, {Columns.OBS: obs})[Columns.ACTION_DIST_INPUTS]
+        np.testing.assert_array_equal(ours.detach().numpy(), theirs.detach().numpy())
+    module.pi.net.mlp.append(torch.nn.Dropout(0.5))
+    module._mode_free = mode_free(module)
+    assert not module._mode_free and not mode_free(torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.BatchNorm1d(2)))
+    module.eval()
+    module.forward_train({Columns.OBS: obs})
+    assert module.training  # RLlib's switch, kept

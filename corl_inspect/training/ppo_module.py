@@ -6,12 +6,20 @@ it. `initial_log_std` (natural log of the std, action units) starts it where the
 `log_std_cap` (a buffer, so it travels with the weights to every env runner and into checkpoints)
 is the largest log-std the module outputs; the training driver lowers it on a schedule
 (`algorithm.max_log_std`), +inf (no cap) otherwise.
+
+RLlib switches a torch module to eval mode around every sampling forward pass and back to train
+mode before every minibatch, each switch a walk over all submodules (about 4 % of a tuned
+iteration). No layer of this module behaves differently in the two modes (no dropout, no batch
+norm; checked when it is built), so the switches change nothing and are skipped.
 """
 from __future__ import annotations
 
 import torch
 from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.rl_module.rl_module import RLModule
+
+MODE_DEPENDENT = (torch.nn.modules.dropout._DropoutNd, torch.nn.modules.batchnorm._NormBase)
 
 
 class PPOModule(DefaultPPOTorchRLModule):
@@ -24,6 +32,22 @@ class PPOModule(DefaultPPOTorchRLModule):
         initial = self.model_config.get("initial_log_std") if isinstance(self.model_config, dict) else None
         if initial is not None:
             set_initial_log_std(self.pi, float(initial))
+        self._mode_free = mode_free(self)
+
+    def forward_exploration(self, batch, **kwargs):
+        if self._mode_free:
+            return self._forward_exploration(batch, **kwargs)
+        return super().forward_exploration(batch, **kwargs)
+
+    def forward_inference(self, batch, **kwargs):
+        if self._mode_free:
+            return self._forward_inference(batch, **kwargs)
+        return super().forward_inference(batch, **kwargs)
+
+    def forward_train(self, batch, **kwargs):
+        if self._mode_free:  # RLModule's, without TorchRLModule's switch to train mode
+            return RLModule.forward_train(self, batch, **kwargs)
+        return super().forward_train(batch, **kwargs)
 
     def _forward(self, batch, **kwargs):
         return self._capped(super()._forward(batch, **kwargs))
@@ -40,6 +64,11 @@ class PPOModule(DefaultPPOTorchRLModule):
         mean, log_std = inputs.chunk(2, dim=-1)
         output[Columns.ACTION_DIST_INPUTS] = torch.cat([mean, torch.minimum(log_std, self.log_std_cap)], dim=-1)
         return output
+
+
+def mode_free(module: torch.nn.Module) -> bool:
+    """No layer of `module` behaves differently in train and eval mode (no dropout, no batch norm)."""
+    return not any(isinstance(m, MODE_DEPENDENT) for m in module.modules())
 
 
 def set_initial_log_std(pi_head: torch.nn.Module, value: float) -> None:
