@@ -96,3 +96,25 @@ def test_the_connectors_setting_is_checked():
 
     with pytest.raises(ExperimentError, match="algorithm.connectors"):
         load_experiment(EXPERIMENTS / "smoke.yaml", ["algorithm.connectors=fast"])
+
+
+def test_non_finite_weights_end_the_seed_with_an_error_naming_the_iteration(ray_session):
+    """RLlib's per-gradient NaN checks are off (torch_skip_nan_gradients); the trial checks the
+    weights after each update instead."""
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    algo = ExperimentPPO(config=ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml"), seed=0))
+    try:
+        algo.train()
+
+        def poison(learner):
+            with torch.no_grad():
+                next(learner.module["default_policy"].parameters()).view(-1)[0] = float("nan")
+
+        algo.learner_group.foreach_learner(poison)
+        with pytest.raises(FloatingPointError, match=r"iteration 2: the policy's weights are not finite after the "
+                                                     r"update \(.*\): a gradient was NaN or inf"):
+            algo.step()
+    finally:
+        algo.stop()

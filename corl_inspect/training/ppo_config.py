@@ -52,6 +52,9 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic,
             free_log_std=a.free_log_std)) | {"initial_log_std": a.initial_log_std}))
         .callbacks([EpisodeMetrics, CurriculumCallback])
+        # RLlib checks every gradient tensor for NaN twice per minibatch (4 % of a tuned iteration);
+        # ExperimentPPO checks the weights once per iteration instead and stops the seed if any is not finite
+        .framework(torch_skip_nan_gradients=True)
         .debugging(seed=seed, log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=1)
     )
