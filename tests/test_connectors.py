@@ -17,6 +17,9 @@ def _train(connectors: str, iterations: int):
         "training.evaluation.every=1"])
     torch.manual_seed(0)
     algo = ExperimentPPO(config=ppo_config(experiment, seed=5))
+    from corl_inspect.training.env_runner import EnvRunner
+
+    assert isinstance(algo.env_runner, EnvRunner)
     try:
         results = [algo.train() for _ in range(iterations)]
         weights = {k: v.detach().numpy().copy() for k, v in algo.get_module().state_dict().items()}
@@ -118,3 +121,19 @@ def test_non_finite_weights_end_the_seed_with_an_error_naming_the_iteration(ray_
             algo.step()
     finally:
         algo.stop()
+
+
+def test_the_env_runner_calls_on_episode_step_only_where_a_callback_listens():
+    from ray.rllib.callbacks.callbacks import RLlibCallback
+
+    from corl_inspect.training.callbacks import EpisodeMetrics
+    from corl_inspect.training.curriculum_callback import CurriculumCallback
+    from corl_inspect.training.env_runner import observes_steps
+
+    class Listens(EpisodeMetrics):
+        def on_episode_step(self, **kwargs):
+            pass
+
+    assert not observes_steps([EpisodeMetrics(), CurriculumCallback()], None)
+    assert observes_steps([EpisodeMetrics(), Listens()], None)
+    assert observes_steps([RLlibCallback()], [lambda **kwargs: None])

@@ -13,6 +13,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
 from corl_inspect.training.connectors import lean_env_runner_options
+from corl_inspect.training.env_runner import EnvRunner
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 from corl_inspect.training.ppo_module import PPOModule
 
@@ -41,6 +42,7 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             num_env_runners=a.num_env_runners,
             num_envs_per_env_runner=a.num_envs_per_env_runner,
             gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT,
+            env_runner_cls=EnvRunner,  # RLlib's, without the on_episode_step calls that no callback listens to
             **(lean_env_runner_options() if a.connectors == "lean" else {}),
         )
         .training(
