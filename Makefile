@@ -106,6 +106,24 @@ ablation-quickstart_incremental_cluster: install
 	$(VENV)/bin/corl-inspect compare runs/ablation_quickstart_incremental_cluster runs/quickstart_4_seeds/quickstart \
 	   --output runs/ablation_quickstart_incremental_cluster_compare
 
+# Issue 10's aim (a policy that flies safely without the filter): the filter in shadow mode during
+# training, the penalty on the correction it would have made (-0.1 per N; the second argument
+# takes --set overrides and a new name for other weights), evaluated with the filter guarding and
+# alone (about 30 minutes on 2 cores).
+define shadow_ablation
+	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_rta_shadow.yaml --output runs $(2)
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set env.filters.rta.shadow=false
+	rm -rf results/ablations/$(3) && mkdir -p results/ablations/$(3)/with_rta results/ablations/$(3)/alone
+	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/ablations/$(3)/with_rta/
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
+	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/ablations/$(3)/alone/
+	cp runs/$(1)/seed_0/experiment.yaml runs/$(1)/seed_0/run_info.json results/ablations/$(3)/
+	for s in 0 1; do cp runs/$(1)/seed_$$s/progress.csv results/ablations/$(3)/progress_seed_$$s.csv; done
+endef
+.PHONY: ablation-quickstart_rta_shadow
+ablation-quickstart_rta_shadow: install
+	$(call shadow_ablation,ablation_quickstart_rta_shadow,,quickstart_rta_shadow)
+
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong
 compare-results: install
