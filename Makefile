@@ -69,6 +69,7 @@ reproduce: $(addprefix results-,$(REPRODUCE))
 # added to the policies trained without it and switched off for those trained with it (100
 # episodes per seed each); the runs' own eval/ is restored afterwards.
 define other_way
+	$(if $(3),,$(error other_way needs the results folder's name))
 	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set $(2)
 	rm -rf results/safety/$(3) && mkdir -p results/safety/$(3)
 	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/safety/$(3)/
@@ -111,6 +112,7 @@ ablation-quickstart_incremental_cluster: install
 # takes --set overrides and a new name for other weights), evaluated with the filter guarding and
 # alone (about 30 minutes on 2 cores).
 define shadow_ablation
+	$(if $(3),,$(error shadow_ablation needs the results folder's name))
 	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_rta_shadow.yaml --output runs $(2)
 	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set env.filters.rta.shadow=false
 	rm -rf results/ablations/$(3) && mkdir -p results/ablations/$(3)/with_rta results/ablations/$(3)/alone

@@ -96,31 +96,48 @@ def test_actions_are_rllibs_get_actions_to_the_bit(explore):
 
 def test_the_connectors_setting_is_checked():
     from corl_inspect import ExperimentError
+    from corl_inspect.training.ppo_config import ppo_config
 
     with pytest.raises(ExperimentError, match="algorithm.connectors"):
         load_experiment(EXPERIMENTS / "smoke.yaml", ["algorithm.connectors=fast"])
+    clipped = load_experiment(EXPERIMENTS / "smoke.yaml", ["algorithm.rllib={environment: {clip_actions: true}}"])
+    with pytest.raises(ExperimentError, match=r"algorithm\.connectors: the lean sampling connectors do not clip_actions"):
+        ppo_config(clipped)
+    ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml", ["algorithm.rllib={environment: {clip_actions: true}}",
+                                                           "algorithm.connectors=rllib"]))
 
 
-def test_non_finite_weights_end_the_seed_with_an_error_naming_the_iteration(ray_session):
-    """RLlib's per-gradient NaN checks are off (torch_skip_nan_gradients); the trial checks the
-    weights after each update instead."""
-    from corl_inspect.training.algorithm import ExperimentPPO
+def test_a_non_finite_gradient_is_handled_by_rllibs_rule_with_one_check():
+    """RLlib's own learner (its per-tensor checks on) and ours (one fused check) leave the same
+    weights after the same gradients, finite or with a NaN and an inf in them."""
+    from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+
+    from corl_inspect.training.learner import PPOLearner, finite_gradients
     from corl_inspect.training.ppo_config import ppo_config
+    from corl_inspect.training.rllib_env import create_env
 
-    algo = ExperimentPPO(config=ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml"), seed=0))
-    try:
-        algo.train()
-
-        def poison(learner):
-            with torch.no_grad():
-                next(learner.module["default_policy"].parameters()).view(-1)[0] = float("nan")
-
-        algo.learner_group.foreach_learner(poison)
-        with pytest.raises(FloatingPointError, match=r"iteration 2: the policy's weights are not finite after the "
-                                                     r"update \(.*\): a gradient was NaN or inf"):
-            algo.step()
-    finally:
-        algo.stop()
+    config = ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml"))
+    rllib = config.copy(copy_frozen=False).learners(learner_class=PPOTorchLearner).framework(
+        torch_skip_nan_gradients=False)
+    env = create_env(config.env_config)
+    ours, theirs = config.build_learner(env=env), rllib.build_learner(env=env)
+    assert isinstance(ours, PPOLearner) and type(theirs) is PPOTorchLearner
+    theirs.module["default_policy"].load_state_dict(ours.module["default_policy"].state_dict())  # fresh Adam in both
+    rng = torch.Generator().manual_seed(0)
+    for poisoned in (False, True):
+        grads = {pid: torch.randn(p.shape, generator=rng) for pid, p in ours._params.items()}
+        if poisoned:
+            first, second = list(grads)[:2]
+            grads[first].view(-1)[3] = float("nan")
+            grads[second].view(-1)[0] = float("inf")
+            assert finite_gradients(grads) is not grads
+        else:
+            assert finite_gradients(grads) is grads
+        ours.apply_gradients({pid: g.clone() for pid, g in grads.items()})
+        theirs.apply_gradients({pid: g.clone() for pid, g in zip(theirs._params, grads.values())})  # in module order
+        mine, rllibs = ours.module["default_policy"].state_dict(), theirs.module["default_policy"].state_dict()
+        for name in mine:  # (nan_to_num makes an inf the largest float, which Adam may turn into an inf weight)
+            torch.testing.assert_close(mine[name], rllibs[name], rtol=0, atol=0, equal_nan=True)
 
 
 def test_the_env_runner_calls_on_episode_step_only_where_a_callback_listens():
@@ -137,3 +154,26 @@ def test_the_env_runner_calls_on_episode_step_only_where_a_callback_listens():
     assert not observes_steps([EpisodeMetrics(), CurriculumCallback()], None)
     assert observes_steps([EpisodeMetrics(), Listens()], None)
     assert observes_steps([RLlibCallback()], [lambda **kwargs: None])
+
+
+def test_a_callback_that_listens_to_every_step_is_still_called(ray_session):
+    from ray.rllib.callbacks.callbacks import RLlibCallback
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.callbacks import EpisodeMetrics
+    from corl_inspect.training.curriculum_callback import CurriculumCallback
+    from corl_inspect.training.ppo_config import ppo_config
+
+    class CountSteps(RLlibCallback):
+        def on_episode_step(self, *, metrics_logger=None, **kwargs):
+            metrics_logger.log_value("steps_seen", 1, reduce="sum")
+
+    config = ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml"), seed=0).callbacks(
+        [EpisodeMetrics, CurriculumCallback, CountSteps])
+    algo = ExperimentPPO(config=config)
+    try:
+        result = algo.train()
+    finally:
+        algo.stop()
+    sampled = result["env_runners"]["num_env_steps_sampled"]
+    assert sampled > 0 and result["env_runners"]["steps_seen"] >= sampled  # (and once per copy at each restart)

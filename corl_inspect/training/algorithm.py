@@ -5,7 +5,7 @@ adds what callbacks cannot: the callback's state in every checkpoint (`run_folde
 state file) and its restoration, the env-step count and speed of each iteration, and the in-training evaluation of
 the deterministic policy on fixed, seeded starts, and the schedule of `algorithm.max_log_std`
 (the cap on the policy's noise, set on the learner's and every env runner's module before each
-iteration samples), and a check after each update that the weights are finite.
+iteration samples).
 """
 from __future__ import annotations
 
@@ -79,7 +79,6 @@ class ExperimentPPO(PPO):
         start = time.perf_counter()
         cap = self.apply_log_std_cap()
         result = super().step()
-        self._check_weights()
         elapsed = time.perf_counter() - start
         total = int(result.get("env_runners", {}).get("num_env_steps_sampled_lifetime", 0))
         result["env_steps_per_s"] = (total - self._steps_before) / elapsed if elapsed > 0 else 0.0
@@ -93,17 +92,6 @@ class ExperimentPPO(PPO):
             self._reached_bar = self._reached_bar or self.meets_bar(result["inspection_eval"])
         result["reached_bar"] = int(self._reached_bar)  # Tune stops the trial at 1 (sweep.train)
         return result
-
-    def _check_weights(self) -> None:
-        """A NaN or inf in the policy's weights (from a non-finite gradient) ends the seed with an
-        error naming the iteration, before it samples with them (RLlib's per-gradient checks are off)."""
-        def non_finite(learner) -> list[str]:
-            return [n for n, p in learner.module[DEFAULT_MODULE_ID].named_parameters() if not torch.isfinite(p).all()]
-
-        bad = [name for call in self.learner_group.foreach_learner(non_finite) for name in call.get()]
-        if bad:
-            raise FloatingPointError(f"iteration {self.iteration + 1}: the policy's weights are not finite after the "
-                                     f"update ({', '.join(bad[:4])}): a gradient was NaN or inf")
 
     def meets_bar(self, evaluation: dict) -> bool:
         """Whether an evaluation's means meet every bound of training.stop_when (never without one)."""

@@ -14,6 +14,7 @@ from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
 from corl_inspect.training.connectors import lean_env_runner_options
 from corl_inspect.training.env_runner import EnvRunner
+from corl_inspect.training.learner import PPOLearner
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 from corl_inspect.training.ppo_module import PPOModule
 
@@ -50,12 +51,13 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             kl_coeff=a.kl_coeff, kl_target=a.kl_target, entropy_coeff=a.entropy_coeff,
             train_batch_size_per_learner=a.train_batch_size, minibatch_size=a.minibatch_size, num_epochs=a.num_epochs,
         )
+        .learners(learner_class=PPOLearner)
         .rl_module(rl_module_spec=RLModuleSpec(module_class=PPOModule, model_config=dataclasses.asdict(DefaultModelConfig(
             fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic,
             free_log_std=a.free_log_std)) | {"initial_log_std": a.initial_log_std}))
         .callbacks([EpisodeMetrics, CurriculumCallback])
-        # RLlib checks every gradient tensor for NaN twice per minibatch (4 % of a tuned iteration);
-        # ExperimentPPO checks the weights once per iteration instead and stops the seed if any is not finite
+        # RLlib's two NaN checks per gradient tensor and minibatch are off; PPOLearner makes one fused
+        # check with RLlib's rule (a non-finite gradient becomes nan_to_num of itself)
         .framework(torch_skip_nan_gradients=True)
         .debugging(seed=seed, log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=1)
@@ -67,4 +69,18 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             getattr(config, method)(**kwargs)
         except (TypeError, ValueError) as exc:
             raise ExperimentError(f"RLlib refused it: {exc}", key=f"algorithm.rllib.{method}", given=kwargs) from None
+    if a.connectors == "lean":
+        _check_lean(config)
     return config
+
+
+def _check_lean(config: PPOConfig) -> None:
+    """The lean connectors do what RLlib's default pipelines do for a stateless module whose actions
+    go to the env as they are; a pass-through setting that needs more is refused, not ignored."""
+    model = config.rl_module_spec.model_config if isinstance(config.rl_module_spec.model_config, dict) else {}
+    needs = [name for name, on in (("normalize_actions", config.normalize_actions), ("clip_actions", config.clip_actions),
+                                   ("use_lstm", model.get("use_lstm")), ("use_attention", model.get("use_attention")))
+             if on]
+    if needs:
+        raise ExperimentError(f"the lean sampling connectors do not {', '.join(needs)}", key="algorithm.connectors",
+                              given="lean", allowed="rllib (RLlib's default pipelines), or leave those settings off")

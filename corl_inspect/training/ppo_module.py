@@ -9,8 +9,9 @@ is the largest log-std the module outputs; the training driver lowers it on a sc
 
 RLlib switches a torch module to eval mode around every sampling forward pass and back to train
 mode before every minibatch, each switch a walk over all submodules (about 4 % of a tuned
-iteration). No layer of this module behaves differently in the two modes (no dropout, no batch
-norm; checked when it is built), so the switches change nothing and are skipped.
+iteration). No layer of RLlib's MLP encoders and heads behaves differently in the two modes; when
+the module is built it is checked for dropout and batch-norm modules, and only without them are
+the switches skipped.
 """
 from __future__ import annotations
 

@@ -127,7 +127,7 @@ class InspectionRta(Filter):
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
         proposed = np.linalg.norm(force - desired, axis=1)
         if p.shadow:  # the policy's force goes to the plant; the filter only says what it would have done
-            return {self._field: desired, "intervened": np.zeros(len(x), dtype=bool), "correction": np.zeros(len(x)),
+            return {self._field: desired.copy(), "intervened": np.zeros(len(x), dtype=bool), "correction": np.zeros(len(x)),
                     "proposed_correction": proposed, "outside": outside}
         return {self._field: force, "intervened": proposed > 0, "correction": proposed, "proposed_correction": proposed,
                 "outside": outside}
