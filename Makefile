@@ -59,8 +59,8 @@ results-%: install
 .PHONY: quickstart-results
 quickstart-results: results-quickstart
 
-# Everything docs/results.md shows but the ablations (about 5 hours on 2 cores, run one after another).
-REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_penalty quickstart_blinn_phong_rta_penalty tuned_binary tuned_blinn_phong tuned_blinn_phong_rta_penalty inspection_binary inspection_blinn_phong
+# Everything docs/results.md shows but the ablations (about 7 hours on 2 cores, run one after another).
+REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_penalty quickstart_blinn_phong_rta_penalty tuned_binary tuned_blinn_phong tuned_blinn_phong_rta_penalty tuned_binary_rta_penalty inspection_binary inspection_blinn_phong
 .PHONY: reproduce compare-results safety-results
 reproduce: $(addprefix results-,$(REPRODUCE))
 	$(MAKE) compare-results safety-results
@@ -82,6 +82,7 @@ safety-results: install
 	$(call other_way,quickstart_rta_penalty,env.filters.rta.enabled=false,quickstart_rta_penalty_without_rta)
 	$(call other_way,quickstart_blinn_phong_rta_penalty,env.filters.rta.enabled=false,quickstart_blinn_phong_rta_penalty_without_rta)
 	$(call other_way,tuned_blinn_phong_rta_penalty,env.filters.rta.enabled=false,tuned_blinn_phong_rta_penalty_without_rta)
+	$(call other_way,tuned_binary_rta_penalty,env.filters.rta.enabled=false,tuned_binary_rta_penalty_without_rta)
 
 # An ablation row through a grid (docs/training.md, "A grid of settings"): both variants trained as
 # one Tune run, each evaluated, then one table (about 15 minutes on 2 cores).
