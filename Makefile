@@ -109,9 +109,8 @@ ablation-quickstart_incremental_cluster: install
 	   --output runs/ablation_quickstart_incremental_cluster_compare
 
 # Issue 10's aim (a policy that flies safely without the filter): the filter in shadow mode during
-# training, the penalty on the correction it would have made (-0.1 per N; the second argument
-# takes --set overrides and a new name for other weights), evaluated with the filter guarding and
-# alone (about 30 minutes on 2 cores).
+# training, the penalty on the correction it would have made (-0.1 and -1 per N), each evaluated
+# with the filter guarding and alone (about 30 minutes on 2 cores).
 define shadow_ablation
 	$(if $(3),,$(error shadow_ablation needs the results folder's name))
 	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_rta_shadow.yaml --output runs $(2)
@@ -126,6 +125,8 @@ endef
 .PHONY: ablation-quickstart_rta_shadow
 ablation-quickstart_rta_shadow: install
 	$(call shadow_ablation,ablation_quickstart_rta_shadow,,quickstart_rta_shadow)
+	$(call shadow_ablation,ablation_quickstart_rta_shadow_1,--set env.rewards.meddling.weight=-1.0 \
+	   --set name=ablation_quickstart_rta_shadow_1,quickstart_rta_shadow_1)
 
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong

@@ -8,11 +8,14 @@ and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For 
 of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread) and of
 `benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
 and the ratio; RLlib once per `--connectors` choice (`algorithm.connectors`: our lean sampling
-pipelines or RLlib's defaults). Time is measured from the first iteration's end, so set-up is left out.
+pipelines or RLlib's defaults). Where Stable-Baselines3 is installed (the `bench` extra), its PPO
+on the same work is a second yardstick (`benchmarks/sb3_ppo.py`; `--no-sb3` leaves it out). Time
+is measured from the first iteration's end, so set-up is left out.
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import platform
 import time
@@ -60,6 +63,7 @@ def main() -> None:
     parser.add_argument("--iterations-paper", type=int, default=8)
     parser.add_argument("--iterations-tuned", type=int, default=4)
     parser.add_argument("--connectors", nargs="+", default=["lean", "rllib"], choices=["lean", "rllib"])
+    parser.add_argument("--no-sb3", action="store_true", help="leave out the Stable-Baselines3 yardstick")
     args = parser.parse_args()
     import ray
 
@@ -67,6 +71,7 @@ def main() -> None:
     from corl_inspect.training.sweep import _init_ray
 
     torch.set_num_threads(1)
+    sb3_available = importlib.util.find_spec("stable_baselines3") is not None
     _init_ray(None, quiet=True)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"torch {torch.__version__}, ray {ray.__version__}")
@@ -79,6 +84,13 @@ def main() -> None:
         minimal = minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations)
         for c, rate in rllib.items():
             print(f"{name:<8} {c:<10} {rate:>14,.0f} {minimal:>16,.0f} {rate / minimal:>16.2f}", flush=True)
+        if sb3_available and not args.no_sb3:
+            from benchmarks.sb3_ppo import run as sb3_run
+
+            for wrapper in ("gymnasium.make", "SB3VecEnv"):
+                rate = sb3_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations, wrapper)
+                print(f"{name:<8} SB3 PPO on {wrapper}: {rate:,.0f} env-steps/s, {rate / minimal:.2f} of minimal, "
+                      f"RLlib (lean) / SB3 {rllib.get('lean', next(iter(rllib.values()))) / rate:.2f}", flush=True)
     ray.shutdown()
 
 
