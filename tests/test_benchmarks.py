@@ -33,3 +33,15 @@ def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
     assert seed3.split()[3:] == ["20,000", "2.5"], done.stdout
     assert "not reached" in next(line for line in done.stdout.splitlines() if line.split()[1:3] == ["seed", "4"])
     assert "binary bar met by 1 of 2; env steps median 20,000, wall median 2.5 min" in done.stdout
+
+
+def test_the_sb3_yardstick_runs_on_both_wrappers():
+    import pytest
+
+    pytest.importorskip("stable_baselines3")
+    from benchmarks.sb3_ppo import run
+    from corl_inspect import load_experiment
+
+    experiment = load_experiment(ROOT / "experiments/smoke.yaml")
+    for wrapper in ("gymnasium.make", "SB3VecEnv"):
+        assert run(experiment, num_envs=2, batch=64, minibatch=32, epochs=1, iterations=1, wrapper=wrapper) > 0
