@@ -43,6 +43,19 @@ def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius
     return True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance):  # pragma: no cover - compiled
+    """1 where point i is in the cone seen from (ax, ay, az) and not shadowed under the Sun
+    direction (sx, sy, sz) (`geometry.in_view`, `illumination.binary_lit`), else 0; c[i] is
+    |p_i|^2 - r^2. Branch-free, so that a loop over i vectorises."""
+    in_view = ax * px[i] + ay * py[i] + az * pz[i] >= r2
+    b = sx * px[i] + sy * py[i] + sz * pz[i]
+    disc = b * b - c[i]
+    root = np.sqrt(max(disc, 0.0))
+    shadowed = (disc > 0.0) & (root - b > eps) & (-b - root <= sun_distance)
+    return np.uint8(in_view & ~shadowed)
+
+
 @njit(cache=True, nogil=True)
 def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, blinn_phong, coeffs, shininess,
                   too_dark, too_bright):  # pragma: no cover - compiled
@@ -51,8 +64,9 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
     (ambient, diffuse, specular). Returns the inspected count per copy (E,) as float.
 
     Per copy, one branch-free pass over the points (which the compiler turns into vector
-    instructions) gives the candidates in the cone, lit and not yet inspected; the Blinn-Phong
-    test then runs on those alone."""
+    instructions) marks the points in the cone and lit (binary), or the candidates in the
+    cone, lit and not yet inspected, on which the Blinn-Phong test then runs alone. The flags
+    are handled as bytes (a view of the bool rows): numba's bool arithmetic does not vectorise."""
     n = points.shape[0]
     px, py, pz = points[:, 0].copy(), points[:, 1].copy(), points[:, 2].copy()
     c = np.empty(n)  # ray_sphere_hits' |o - c0|^2 - r^2 of each point
@@ -60,29 +74,28 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
         c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
     r2 = radius * radius
     eps = 1e-6 * radius  # ray_sphere_hits' default tolerance
-    candidate = np.empty(n, dtype=np.bool_)
+    candidate = np.empty(n, dtype=np.uint8)
     counts = np.empty(positions.shape[0])
     for e in range(positions.shape[0]):
         ax, ay, az = positions[e, 0], positions[e, 1], positions[e, 2]
         sx, sy, sz = sun_dirs[e, 0], sun_dirs[e, 1], sun_dirs[e, 2]
-        row = inspected[e]
-        for i in range(n):
-            in_view = ax * px[i] + ay * py[i] + az * pz[i] >= r2
-            b = sx * px[i] + sy * py[i] + sz * pz[i]
-            disc = b * b - c[i]
-            root = np.sqrt(max(disc, 0.0))
-            shadowed = (disc > 0.0) & (root - b > eps) & (-b - root <= sun_distance)
-            candidate[i] = in_view & ~shadowed & ~row[i]
+        row = inspected[e].view(np.uint8)
+        count = 0
+        if blinn_phong:  # candidates for the Blinn-Phong test: seen and not yet inspected
+            for i in range(n):
+                candidate[i] = _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance) & (row[i] == 0)
+        else:
+            for i in range(n):
+                flag = row[i] | _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance)
+                row[i] = flag
+                count += flag
         if blinn_phong:
             pa2 = ax * ax + ay * ay + az * az
             sun_dot_pa = sx * ax + sy * ay + sz * az
             for i in range(n):
-                if candidate[i]:
-                    candidate[i] = _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius, coeffs,
-                                                 shininess, too_dark, too_bright)
-        count = 0
-        for i in range(n):
-            row[i] |= candidate[i]
-            count += row[i]
+                if candidate[i] and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius,
+                                                  coeffs, shininess, too_dark, too_bright):
+                    row[i] = 1
+                count += row[i]
         counts[e] = count
     return counts
