@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from plugins.inspection.geometry import in_view, ray_sphere_hits
+from plugins.inspection.geometry import in_view, norm_rows, ray_sphere_hits
+from plugins.inspection.initial_conditions import direction_from_angles
 from plugins.inspection.illumination import binary_lit
 from plugins.inspection.points import deserno_points
 from plugins.inspection.sun import sun_direction, wrap_angle
@@ -94,6 +95,21 @@ def test_sun_direction_and_wrap():
     np.testing.assert_allclose(sun_direction(np.array([0.0, np.pi / 2])), [[1, 0, 0], [0, 1, 0]], atol=1e-15)
     np.testing.assert_allclose(wrap_angle(np.array([-0.1, 2 * np.pi, 7.0])), [2 * np.pi - 0.1, 0.0, 7.0 - 2 * np.pi])
     assert np.all(wrap_angle(np.array([-1e-20])) < 2 * np.pi)
+
+
+def test_vector_helpers_equal_numpys_own_forms_to_the_bit():
+    """The lean forms the step uses hold numpy's norm and stacked trigonometry exactly, on
+    strided views (the simulator's position) as well as on contiguous arrays."""
+    rng = np.random.default_rng(7)
+    state = rng.normal(scale=300.0, size=(4096, 6))
+    for v in (state[:, :3], state[:, 3:], np.ascontiguousarray(state[:, :3]), state[:1, :3]):
+        assert np.array_equal(norm_rows(v), np.linalg.norm(v, axis=1))
+    angle = rng.uniform(-10.0, 10.0, 4096)
+    assert np.array_equal(sun_direction(angle), np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], -1))
+    az, el = rng.uniform(0, 2 * np.pi, 4096), rng.uniform(-np.pi / 2, np.pi / 2, 4096)
+    ce = np.cos(el)
+    assert np.array_equal(direction_from_angles(az, el), np.stack([ce * np.cos(az), ce * np.sin(az), np.sin(el)], -1))
+    np.testing.assert_allclose(np.linalg.norm(direction_from_angles(az, el), axis=1), 1.0, rtol=1e-15)
 
 
 @pytest.mark.parametrize("bad", [0, -5])

@@ -6,6 +6,7 @@ from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Done, Params, ReadsSource, SignalRef, Signals, read_signal
 from plugins.inspection.chief import SphericalChief
+from plugins.inspection.geometry import norm_rows
 
 
 class CrashParams(Params):
@@ -26,7 +27,7 @@ class Crash(ReadsSource, Done):
         self._chief_radius = context.simulator.chief_radius
 
     def check(self, signals: Signals) -> np.ndarray:
-        return np.linalg.norm(read_signal(signals, self.params.source), axis=1) < self._chief_radius + self.params.buffer
+        return norm_rows(read_signal(signals, self.params.source)) < self._chief_radius + self.params.buffer
 
 
 class LostParams(Params):
@@ -42,7 +43,7 @@ class Lost(ReadsSource, Done):
     tunable = ("max_distance",)
 
     def check(self, signals: Signals) -> np.ndarray:
-        return np.linalg.norm(read_signal(signals, self.params.source), axis=1) > self.params.max_distance
+        return norm_rows(read_signal(signals, self.params.source)) > self.params.max_distance
 
 
 class AllInspectedParams(Params):

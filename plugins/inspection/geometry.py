@@ -19,6 +19,12 @@ def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
+def norm_rows(a: np.ndarray) -> np.ndarray:
+    """(E,) lengths of the rows of a (E, 3): `np.linalg.norm(a, axis=1)` to the bit (the same
+    sum order), without its temporaries and checks."""
+    return np.sqrt(dot_rows(a, a))
+
+
 def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> np.ndarray:
     """Perception cone of a sensor pointed at the chief's centre, (E, N) bool.
 

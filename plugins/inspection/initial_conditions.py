@@ -9,7 +9,11 @@ DRAWS_PER_COPY = 7  # radius, azimuth, elevation, speed, azimuth, elevation, Sun
 def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndarray:
     """Unit vectors (E, 3) from azimuth in [0, 2 pi) and elevation in [-pi/2, pi/2] (rad)."""
     ce = np.cos(elevation)
-    return np.stack([ce * np.cos(azimuth), ce * np.sin(azimuth), np.sin(elevation)], axis=-1)
+    out = np.empty((*np.shape(azimuth), 3))
+    out[..., 0] = ce * np.cos(azimuth)  # no strided output for sin and cos (see sun_direction)
+    out[..., 1] = ce * np.sin(azimuth)
+    out[..., 2] = np.sin(elevation)
+    return out
 
 
 def vectors_from_uniforms(u: np.ndarray, low: float, high: float) -> np.ndarray:

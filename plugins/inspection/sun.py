@@ -15,4 +15,8 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
 def sun_direction(angle: np.ndarray) -> np.ndarray:
     """Unit vectors from the chief's centre to the Sun, (E,) rad -> (E, 3)."""
     angle = np.asarray(angle, dtype=float)
-    return np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=-1)
+    out = np.empty((*angle.shape, 3))
+    out[..., 0] = np.cos(angle)  # contiguous results, copied: numpy's vector sin and cos serve
+    out[..., 1] = np.sin(angle)  # contiguous arrays only, and strided output could round otherwise
+    out[..., 2] = 0.0
+    return out
