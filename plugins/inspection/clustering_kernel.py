@@ -115,16 +115,22 @@ def full_set_clusters(points, points_per_cluster, max_iterations):  # pragma: no
 
 
 @njit(cache=True, nogil=True)
-def _nearest_other(p, sums, counts, skip):  # pragma: no cover - compiled
+def _nearest_other(px, py, pz, centroids, counts, skip):  # pragma: no cover - compiled
     best, best_d = -1, np.inf
     for j in range(counts.shape[0]):
         if j == skip or counts[j] == 0:
             continue
-        c0, c1, c2 = sums[j, 0] / counts[j], sums[j, 1] / counts[j], sums[j, 2] / counts[j]
-        d = (p[0] - c0) ** 2 + (p[1] - c1) ** 2 + (p[2] - c2) ** 2
+        d = (px - centroids[j, 0]) ** 2 + (py - centroids[j, 1]) ** 2 + (pz - centroids[j, 2]) ** 2
         if d < best_d:
             best, best_d = j, d
     return best
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _centroid(sums, counts, j, centroids):  # pragma: no cover - compiled
+    """centroids[j] = sums[j] / counts[j], component by component."""
+    for a in range(3):
+        centroids[j, a] = sums[j, a] / counts[j]
 
 
 @njit(cache=True, nogil=True)
@@ -134,49 +140,67 @@ def incremental_rows(points, uninspected, started, rows, base_labels, base_sums,
     largest cluster's direction to out (S, 3). A started copy begins from the full-set clusters;
     a point no longer uninspected leaves its cluster; while more clusters hold members than
     ceil(n / points_per_cluster), the one with fewest members (ties: lowest index) is dissolved,
-    each member joining the nearest remaining centroid in index order."""
-    n_points = points.shape[0]
+    each member joining the nearest remaining centroid in index order.
+
+    Scalar arithmetic throughout (no array temporaries); each centroid is its members' sum over
+    their count, as in the exact method, recomputed when a member joins."""
+    n_points, n_clusters = points.shape[0], counts.shape[1]
+    centroids = np.empty((n_clusters, 3))
     for s in range(rows.shape[0]):
         e = rows[s]
+        label, total, count = labels[e], sums[e], counts[e]
         if started[s]:
-            labels[e, :] = base_labels
-            sums[e, :, :] = base_sums
-            counts[e, :] = base_counts
+            label[:] = base_labels
+            total[:, :] = base_sums
+            count[:] = base_counts
         n = 0
         for i in range(n_points):
-            j = labels[e, i]
+            j = label[i]
             if uninspected[s, i]:
                 n += 1
             elif j >= 0:
-                labels[e, i] = -1
-                counts[e, j] -= 1
-                sums[e, j] -= points[i]
-                if counts[e, j] == 0:
-                    sums[e, j] = 0.0  # no rounding left behind in an empty cluster
+                label[i] = -1
+                count[j] -= 1
+                for a in range(3):
+                    total[j, a] -= points[i, a]
+                if count[j] == 0:
+                    total[j, :] = 0.0  # no rounding left behind in an empty cluster
         target = (n + points_per_cluster - 1) // points_per_cluster
         filled = 0
-        for j in range(counts.shape[1]):
-            if counts[e, j] > 0:
+        for j in range(n_clusters):
+            if count[j] > 0:
                 filled += 1
+        if filled > target:
+            for j in range(n_clusters):
+                if count[j] > 0:
+                    _centroid(total, count, j, centroids)
         while filled > target:
             smallest = -1
-            for j in range(counts.shape[1]):
-                if counts[e, j] > 0 and (smallest < 0 or counts[e, j] < counts[e, smallest]):
+            for j in range(n_clusters):
+                if count[j] > 0 and (smallest < 0 or count[j] < count[smallest]):
                     smallest = j
             for i in range(n_points):
-                if labels[e, i] == smallest:
-                    to = _nearest_other(points[i], sums[e], counts[e], smallest)
-                    labels[e, i] = to
-                    counts[e, to] += 1
-                    sums[e, to] += points[i]
-            counts[e, smallest] = 0
-            sums[e, smallest] = 0.0
+                if label[i] == smallest:
+                    to = _nearest_other(points[i, 0], points[i, 1], points[i, 2], centroids, count, smallest)
+                    label[i] = to
+                    count[to] += 1
+                    for a in range(3):
+                        total[to, a] += points[i, a]
+                    _centroid(total, count, to, centroids)
+            count[smallest] = 0
+            total[smallest, :] = 0.0
             filled -= 1
         largest = -1
-        for j in range(counts.shape[1]):
-            if counts[e, j] > 0 and (largest < 0 or counts[e, j] > counts[e, largest]):
+        for j in range(n_clusters):
+            if count[j] > 0 and (largest < 0 or count[j] > count[largest]):
                 largest = j
         if largest < 0:
-            out[s] = 0.0
+            out[s, :] = 0.0
         else:
-            _unit(sums[e, largest] / counts[e, largest], out[s])
+            c0, c1, c2 = total[largest, 0] / count[largest], total[largest, 1] / count[largest], \
+                total[largest, 2] / count[largest]
+            norm = np.sqrt(c0 ** 2 + c1 ** 2 + c2 ** 2)  # _unit's arithmetic
+            if norm > 1e-12:
+                out[s, 0], out[s, 1], out[s, 2] = c0 / norm, c1 / norm, c2 / norm
+            else:
+                out[s, :] = 0.0
