@@ -35,26 +35,29 @@ class EpisodeAccumulator:
         """Fold in one step: `started` copies begin anew from this step's values (`info`: the
         raw info quantities by name; their reward is not counted); the others add theirs.
         Returns the episode so far, per copy."""
-        running = ~started
         now = time.perf_counter()
-        self.returns = np.where(started, 0.0, self.returns + reward)
-        self.lengths = np.where(started, 0, self.lengths + 1)
-        self.started_at = np.where(started, now, self.started_at)
+        fresh = started.any()  # False on most steps: then every mask below is a no-op, and skipped
+        self.returns = self.returns + reward
+        self.lengths = self.lengths + 1
+        if fresh:
+            running = ~started
+            self.returns = np.where(started, 0.0, self.returns)
+            self.lengths = np.where(started, 0, self.lengths)
+            self.started_at = np.where(started, now, self.started_at)
         out = {"r": self.returns, "l": self.lengths, WALL_TIME_KEY: np.round(now - self.started_at, 6)}
         for name, (key, reduce) in self.metrics.items():
             value, acc = np.asarray(info[key], dtype=float), self.values[name]
             if reduce == "last":
                 acc = value
             elif reduce in ("sum", "mean"):
-                acc = np.where(started, 0.0, acc + value)
+                acc = np.where(started, 0.0, acc + value) if fresh else acc + value
             elif reduce == "max":
-                acc = np.where(running, np.maximum(acc, value), value)
+                acc = np.where(running, np.maximum(acc, value), value) if fresh else np.maximum(acc, value)
             else:
-                acc = np.where(running, np.minimum(acc, value), value)
+                acc = np.where(running, np.minimum(acc, value), value) if fresh else np.minimum(acc, value)
             self.values[name] = acc
             out[name] = acc / np.maximum(self.lengths, 1) if reduce == "mean" else acc
         return out
-
 
     def restart(self, mask: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
         """Begin anew in the copies `mask` only, from this step's values; the other copies'

@@ -9,7 +9,7 @@ since it would turn returns into NaN without a word.
 """
 from __future__ import annotations
 
-from typing import Mapping
+from typing import Iterable, Mapping
 
 import numpy as np
 from gymnasium import spaces
@@ -22,18 +22,25 @@ CHECK_OUTPUTS = ("first", "always", "never")
 class OutputChecks:
     """Which outputs to check now: every plugin's first (`first`), all (`always`) or none."""
 
-    def __init__(self, mode: str, num_envs: int, files: Mapping[str, str | None] | None = None) -> None:
+    def __init__(self, mode: str, num_envs: int, files: Mapping[str, str | None] | None = None,
+                 expected: Iterable[str] = ()) -> None:
         if mode not in CHECK_OUTPUTS:
             raise ValueError(f"check_outputs must be one of {', '.join(CHECK_OUTPUTS)}, got {mode!r}")
         self.mode, self.num_envs = mode, num_envs
         self.files = dict(files or {})  # 'sensors.camera' -> the experiment file that configured it
         self._done: set[str] = set()
+        self._unseen = set(expected)  # `first`: the places whose first output is still to come
+        # whether any output may still be checked: callers skip the calls (and their names) once not
+        self.pending = mode != "never"
 
     def due(self, where: str) -> bool:
         """Whether the output of the plugin at `where` ('sensors.camera') is checked this time."""
         if self.mode == "never" or (self.mode == "first" and where in self._done):
             return False
         self._done.add(where)
+        if self._unseen:
+            self._unseen.discard(where)
+            self.pending = self.mode == "always" or bool(self._unseen)
         return True
 
     def fields(self, where: str, plugin: object, out: object, declared: Mapping[str, spaces.Box]) -> None:

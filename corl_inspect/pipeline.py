@@ -61,13 +61,15 @@ class Pipeline:
         self.observations, self.dones, self.rewards = sections["observation"], sections["dones"], sections["rewards"]
         self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
         # each plugin's output against what it declares; `files`: 'sensors.camera' -> the file that configured it
-        self.checks = OutputChecks(check_outputs, num_envs, files)
+        checked = ["simulator", *(f"{section}.{p.key}" for section, parts in sections.items() for p in parts)]
+        self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked)
         # what every step needs, computed once
         self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
         slices = [o.plugin.space() for o in self.observations]
         self._observation_slices = slices
         self.observation_space = concat_boxes(slices)
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
+        self._observation_starts = np.concatenate([[0], self._observation_edges[:-1]]).astype(int)
         self._action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
@@ -121,7 +123,7 @@ class Pipeline:
 
     def _after_motion(self, started: np.ndarray, signals: Signals):
         """The stages after the simulator moved, the same for a reset and a step."""
-        running = ~started
+        running = ~started if started.any() else None  # None: every copy runs (the masks are no-ops)
         self._measure(signals, started)
         flags = self._end_flags(signals, running)
         terms, reward = self._rewards(signals, flags, running)
@@ -147,8 +149,9 @@ class Pipeline:
         """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
         slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
         signals = {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
-        for a in self.actuators:
-            self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
+        if self.checks.pending:
+            for a in self.actuators:
+                self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
         return signals
 
     def _filter(self, signals: Signals, idle: bool = False) -> dict[str, np.ndarray]:
@@ -168,7 +171,8 @@ class Pipeline:
                 out |= {name: controls[name] for name in f.plugin.filtered_controls()}
             else:
                 out = f.plugin.apply(signals)
-                self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
+                if self.checks.pending:
+                    self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
             signals[f.key] = out
             controls.update({name: out[name] for name in f.plugin.filtered_controls()})
         return controls
@@ -184,31 +188,38 @@ class Pipeline:
     def _measure(self, signals: Signals, started: np.ndarray) -> None:
         """The simulator's state, the step count and every sensor's fields, into `signals`."""
         signals["sim"] = self.simulator.state
-        self.checks.fields("simulator", self.simulator, signals["sim"], self.signal_spaces["sim"])
+        if self.checks.pending:
+            self.checks.fields("simulator", self.simulator, signals["sim"], self.signal_spaces["sim"])
         signals["episode"] = {"step": self.steps}
         for sensor in self.sensors:
             signals[sensor.key] = sensor.plugin.measure(signals, started)
-            self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
-                               self.signal_spaces[sensor.key])
+            if self.checks.pending:
+                self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
+                                   self.signal_spaces[sensor.key])
         self.last_signals = signals
 
-    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
-        """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
+    def _end_flags(self, signals: Signals, running: np.ndarray | None) -> dict[str, np.ndarray]:
+        """Each done's (E,) flag (never for a copy that starts now; `running` None: every copy
+        runs), also as `signals["dones"]`."""
         flags = {}
         for d in self.dones:
             flag = d.plugin.check(signals)
-            self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
+            if self.checks.pending:
+                self.checks.flags(f"dones.{d.key}", d.plugin, flag)
+            flag = np.asarray(flag, dtype=bool)  # never integers used as indices
+            flags[d.key] = flag if running is None else flag & running
         signals["dones"] = flags
         return flags
 
-    def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
-        """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
+    def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray | None):
+        """Each term by key (0 for a copy that starts now; `running` None: every copy runs) and
+        their (E,) sum, which must be finite."""
         terms = {}
         for r in self.rewards:
             term = r.plugin.compute(signals, flags)
-            self.checks.values(f"rewards.{r.key}", r.plugin, term)
-            terms[r.key] = np.where(running, term, 0.0)
+            if self.checks.pending:
+                self.checks.values(f"rewards.{r.key}", r.plugin, term)
+            terms[r.key] = np.where(running, term, 0.0) if running is not None else np.array(term, dtype=np.float64)
         reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
         if not np.isfinite(reward).all():
             self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
@@ -227,9 +238,12 @@ class Pipeline:
 
     def _observation(self, signals: Signals) -> np.ndarray:
         parts = [o.plugin.observe(signals) for o in self.observations]
-        for o, part, space in zip(self.observations, parts, self._observation_slices):
-            self.checks.array(f"observation.{o.key}", o.plugin, part, space)
-        obs = np.concatenate(parts, axis=1).astype(np.float32)
+        if self.checks.pending:
+            for o, part, space in zip(self.observations, parts, self._observation_slices):
+                self.checks.array(f"observation.{o.key}", o.plugin, part, space)
+        obs = np.empty((self.num_envs, self.observation_space.shape[0]), dtype=np.float32)
+        for part, start, end in zip(parts, self._observation_starts, self._observation_edges):
+            obs[:, start:end] = part  # cast to float32 as astype would (round to nearest)
         if not np.isfinite(obs).all():
             self._refuse_non_finite(obs)
         return obs
