@@ -75,6 +75,9 @@ class Pipeline:
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
         self._all = np.ones(num_envs, dtype=bool)
+        self._info_masks = {"_" + name: self._all for name in info}  # gymnasium's `_key` beside each info key
+        self._term_masks = {"_" + r.key: self._all for r in self.rewards}
+        self._term_info = {r.key: reward_term_info(r.key) for r in self.rewards}
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
@@ -265,12 +268,13 @@ class Pipeline:
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
-                info[name], info["_" + name] = value, mask
-            info[REWARD_TERMS] = {**terms, **{"_" + k: mask for k in terms}}
+                info[name] = value
+            info |= self._info_masks
+            info[REWARD_TERMS] = terms | self._term_masks
             info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
-        raw_terms = raw | {reward_term_info(k): v for k, v in terms.items()}
+        raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
         episode = self.episodes.restart(started, raw_terms) if restart else self.episodes.add(started, reward, raw_terms)
         if ended.any():  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
             info["episode"] = {**{k: np.where(ended, v, 0) for k, v in episode.items()}, **{"_" + k: ended for k in episode}}

@@ -17,12 +17,15 @@ def unbatch_info(info: dict[str, Any], copy: int = 0) -> dict[str, Any]:
     scalars as Python numbers."""
     out: dict[str, Any] = {}
     for key, value in info.items():
-        if key[0] == "_" or ("_" + key in info and not info["_" + key][copy]):
-            continue  # masks, and values absent for this copy
+        if key[0] == "_":
+            continue  # masks
+        mask = info.get("_" + key)
+        if mask is not None and not mask[copy]:
+            continue  # values absent for this copy
         if type(value) is dict:
             out[key] = unbatch_info(value, copy)
         elif value.ndim == 1:
-            out[key] = value[copy].item()
+            out[key] = value.item(copy)
         else:
             out[key] = value[copy]
     return out
