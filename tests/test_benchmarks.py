@@ -16,6 +16,16 @@ def test_env_throughput_runs_both_models_and_methods_on_tiny_sizes():
     assert sum(line.split()[:1] in (["exact"], ["incremental"]) for line in lines) == 4, done.stdout  # 2 methods x 2 E
 
 
+def test_env_stages_times_every_stage_on_tiny_sizes():
+    done = subprocess.run([sys.executable, "benchmarks/env_stages.py", "--model", "blinn_phong", "--sizes", "1", "3",
+                           "--steps", "5"], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    for size in (1, 3):
+        assert f"blinn_phong, incremental, E={size}:" in done.stdout, done.stdout
+    for label in ("sensors.camera", "sensors.cluster", "simulator.step", "_observation", "_info", "_rewards"):
+        assert done.stdout.count(f"  {label} ") == 2, done.stdout
+
+
 def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
     header = "iteration,env_steps,wall_s,eval/inspected_fraction,eval/delta_v,eval/rate_success\n"
     rows = ["1,4000,30,,,",                 # no evaluation
