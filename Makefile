@@ -65,14 +65,19 @@ REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_pen
 reproduce: $(addprefix results-,$(REPRODUCE))
 	$(MAKE) compare-results safety-results
 
+# $(call evaluated_into,RUN,NAME,ARGS): evaluate RUN (100 episodes per seed) and copy the summary
+# and episodes into results/safety/NAME
+define evaluated_into
+	$(VENV)/bin/corl-inspect evaluate $(1) --episodes 100 $(3)
+	rm -rf results/safety/$(2) && mkdir -p results/safety/$(2)
+	cp $(1)/eval/summary.md $(1)/eval/summary.json $(1)/eval/episodes.csv results/safety/$(2)/
+endef
 # docs/results.md, "Safety": each quickstart policy evaluated the other way round, the RTA filter
 # added to the policies trained without it and switched off for those trained with it (100
 # episodes per seed each); the runs' own eval/ is restored afterwards.
 define other_way
 	$(if $(3),,$(error other_way needs the results folder's name))
-	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set $(2)
-	rm -rf results/safety/$(3) && mkdir -p results/safety/$(3)
-	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/safety/$(3)/
+	$(call evaluated_into,runs/$(1),$(3),--set $(2))
 	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
 endef
 safety-results: install
@@ -83,6 +88,33 @@ safety-results: install
 	$(call other_way,quickstart_blinn_phong_rta_penalty,env.filters.rta.enabled=false,quickstart_blinn_phong_rta_penalty_without_rta)
 	$(call other_way,tuned_blinn_phong_rta_penalty,env.filters.rta.enabled=false,tuned_blinn_phong_rta_penalty_without_rta)
 	$(call other_way,tuned_binary_rta_penalty,env.filters.rta.enabled=false,tuned_binary_rta_penalty_without_rta)
+
+# Issue 10, row (a): the tuned policies, trained without the filter (10 seeds x 2 M env steps,
+# into runs/row_a, going on from its checkpoints if a run is there), evaluated without the RTA
+# filter and with it added (100 episodes per seed each), into results/safety/<experiment>_10_seeds
+# and <experiment>_10_seeds_with_rta. About 3.5 hours per model on 2 cores.
+ROW_A_SEEDS ?= 0 1 2 3 4 5 6 7 8 9
+define row_a
+	if [ -d runs/row_a/$(1) ]; then \
+	  $(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a --resume $(TRAIN_ARGS); \
+	else \
+	  $(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a $(TRAIN_ARGS); \
+	fi
+	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds,)
+	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds_with_rta,--set env.filters=@experiments/parts/rta.yaml)
+endef
+.PHONY: safety-row-a
+safety-row-a: install
+	$(call row_a,tuned_binary)
+	$(call row_a,tuned_blinn_phong)
+
+# Issue 16, "time to result": both models trained until each seed's in-training evaluation meets
+# the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it.
+.PHONY: time-to-result
+time-to-result: install
+	$(call results,time_to_result_binary,$(TRAIN_ARGS_time_to_result))
+	$(call results,time_to_result_blinn_phong,$(TRAIN_ARGS_time_to_result))
+	$(PY) benchmarks/time_to_result.py --binary runs/time_to_result_binary --blinn-phong runs/time_to_result_blinn_phong
 
 # An ablation row through a grid (docs/training.md, "A grid of settings"): both variants trained as
 # one Tune run, each evaluated, then one table (about 15 minutes on 2 cores).

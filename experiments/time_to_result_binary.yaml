@@ -1,0 +1,14 @@
+# Issue 16, "time to result": the binary model trained until its in-training evaluation first
+# meets the bar (the paper's figures: inspected >= 99.8 %, delta-V <= 14.46 m/s; success >= 95 %),
+# each seed stopping there. The recipe is tuned_binary_rta_penalty's (the RTA filter in the loop,
+# -0.1 per N it corrects), the one whose seeds all reached the bar (docs/performance.md, "Time to
+# result"). `make time-to-result` runs this and its Blinn-Phong sibling, then evaluates both.
+name: time_to_result_binary
+description: tuned_binary_rta_penalty, each seed stopped at the first in-training evaluation at the bar.
+extends: tuned_binary_rta_penalty.yaml
+
+training:
+  stop_when:
+    inspected_fraction: {at_least: 0.998}
+    delta_v: {at_most: 14.46}        # m/s
+    rate_success: {at_least: 0.95}

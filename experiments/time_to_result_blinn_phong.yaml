@@ -1,0 +1,14 @@
+# Issue 16, "time to result": the Blinn-Phong model trained until its in-training evaluation
+# first meets the bar (the paper's figures: inspected >= 98.8 %, delta-V <= 13.00 m/s; success
+# >= 95 %), each seed stopping there. The recipe is tuned_blinn_phong_rta_penalty's (the RTA
+# filter in the loop, -0.1 per N it corrects). `make time-to-result` runs this and its binary
+# sibling, then evaluates both.
+name: time_to_result_blinn_phong
+description: tuned_blinn_phong_rta_penalty, each seed stopped at the first in-training evaluation at the bar.
+extends: tuned_blinn_phong_rta_penalty.yaml
+
+training:
+  stop_when:
+    inspected_fraction: {at_least: 0.988}
+    delta_v: {at_most: 13.0}         # m/s
+    rate_success: {at_least: 0.95}
