@@ -50,7 +50,7 @@ def run_kernel(points, masks, started):
     out = []
     for t, mask in enumerate(masks):
         o = np.empty((e, 3))
-        incremental_rows(points, mask, started[t], np.arange(e), labels0, sums0, counts0, PPC, labels, sums, counts, o)
+        incremental_rows(points, ~mask, started[t], np.arange(e), labels0, sums0, counts0, PPC, labels, sums, counts, o)
         out.append(o)
     return np.stack(out), (labels, sums, counts)
 
@@ -119,10 +119,10 @@ def test_only_the_given_rows_change():
     labels0, sums0, counts0 = full_set_clusters(points, PPC, 100)
     labels, sums = np.full((3, 99), -1), np.zeros((3, len(counts0), 3))
     counts = np.zeros((3, len(counts0)), dtype=np.int64)
-    mask = np.ones((1, 99), dtype=bool)
-    mask[0, :30] = False
-    incremental_rows(points, mask, np.array([True]), np.array([1]), labels0, sums0, counts0, PPC, labels, sums,
-                     counts, np.empty((1, 3)))
+    inspected = np.zeros((3, 99), dtype=bool)
+    inspected[1, :30] = True
+    incremental_rows(points, inspected, np.array([False, True, False]), np.array([1]), labels0, sums0, counts0, PPC,
+                     labels, sums, counts, np.empty((1, 3)))
     assert (labels[[0, 2]] == -1).all() and not counts[[0, 2]].any() and counts[1].sum() == 69
 
 

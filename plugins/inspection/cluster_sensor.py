@@ -61,12 +61,14 @@ class UninspectedCluster(Sensor):
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"direction": spaces.Box(-1.0, 1.0, (3,), np.float64)}
 
-    def _directions(self, uninspected: np.ndarray, started: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    def _directions(self, inspected: np.ndarray, started: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """(S, 3) directions of copies `rows`, from the camera's inspected (E, N) and `started` (E,)."""
         p = self.params
         if p.method == "exact":
-            return largest_cluster_direction_compiled(self._points, uninspected, p.points_per_cluster, p.max_iterations)
+            return largest_cluster_direction_compiled(self._points, ~inspected[rows], p.points_per_cluster,
+                                                      p.max_iterations)
         out = np.empty((len(rows), 3))
-        incremental_rows(self._points, np.ascontiguousarray(uninspected), np.ascontiguousarray(started), rows,
+        incremental_rows(self._points, np.ascontiguousarray(inspected), np.ascontiguousarray(started), rows,
                          *self._base, p.points_per_cluster, self._labels, self._sums, self._counts, out)
         return out
 
@@ -77,6 +79,6 @@ class UninspectedCluster(Sensor):
         if changed.any():
             rows = np.flatnonzero(changed)
             self._direction = self._direction.copy()
-            self._direction[rows] = self._directions(~camera["inspected"][rows], started[rows], rows)
+            self._direction[rows] = self._directions(camera["inspected"], started, rows)
             self._count = count.copy()
         return {"direction": self._direction}

@@ -134,10 +134,11 @@ def _centroid(sums, counts, j, centroids):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def incremental_rows(points, uninspected, started, rows, base_labels, base_sums, base_counts,
+def incremental_rows(points, inspected, started, rows, base_labels, base_sums, base_counts,
                      points_per_cluster, labels, sums, counts, out):  # pragma: no cover - compiled
-    """Update the clusters of copies `rows` (S,) to their uninspected sets (S, N) and write each
-    largest cluster's direction to out (S, 3). A started copy begins from the full-set clusters;
+    """Update the clusters of copies `rows` (S,) to their uninspected sets (the points not
+    `inspected` (E, N); `started` (E,): a new episode) and write each largest cluster's direction
+    to out (S, 3). A started copy begins from the full-set clusters;
     a point no longer uninspected leaves its cluster; while more clusters hold members than
     ceil(n / points_per_cluster), the one with fewest members (ties: lowest index) is dissolved,
     each member joining the nearest remaining centroid in index order.
@@ -149,14 +150,14 @@ def incremental_rows(points, uninspected, started, rows, base_labels, base_sums,
     for s in range(rows.shape[0]):
         e = rows[s]
         label, total, count = labels[e], sums[e], counts[e]
-        if started[s]:
+        if started[e]:
             label[:] = base_labels
             total[:, :] = base_sums
             count[:] = base_counts
         n = 0
         for i in range(n_points):
             j = label[i]
-            if uninspected[s, i]:
+            if not inspected[e, i]:
                 n += 1
             elif j >= 0:
                 label[i] = -1
