@@ -76,6 +76,46 @@ def test_equal_on_the_boundaries_cone_edge_and_terminator(blinn_phong):
     assert np.abs(edge - R**2).max() < 1e-9  # the chosen points really are on the edge
 
 
+@pytest.mark.parametrize("blinn_phong", [False, True], ids=["binary", "blinn_phong"])
+def test_equal_where_the_sign_test_decides_by_a_hair(blinn_phong):
+    """The pass decides the shadow by the sign of b = s.p where eps < |b| (eps = 1e-6 r, the ray
+    test's tolerance) and falls back to the ray test's arithmetic otherwise: Suns tilted so that
+    a chosen point's b lies about the ray test's own edge (|b| near eps / 2), just inside, on and
+    just outside +-eps, on both sides."""
+    rng = np.random.default_rng(11)
+    points = deserno_points(99, R)
+    count = 4000
+    chosen = rng.integers(0, len(points), count)
+    normal = points[chosen] / R
+    other = rng.normal(size=(count, 3))
+    tangent = other - (other * normal).sum(axis=1, keepdims=True) * normal
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    eps = 1e-6 * R
+    # the ray test's own edge lies near |b| = eps / 2 (root ~ |b|); the sign test's at eps
+    scale = rng.choice([0.3, 0.4995, 0.5005, 1 - 1e-3, 1 - 1e-9, 1.0, 1 + 1e-9, 1 + 1e-3, 2.0], count)
+    b = eps * rng.choice([-1.0, 1.0], count) * scale
+    sine = b / R
+    suns = np.sqrt(1.0 - sine**2)[:, None] * tangent + sine[:, None] * normal
+    positions, _ = states(rng, count)
+    inspected = rng.random((count, len(points))) < 0.2
+    got = compiled(points, positions, suns, inspected, blinn_phong)
+    np.testing.assert_array_equal(got, reference(points, positions, suns, inspected, blinn_phong))
+    b_all = suns @ points.T
+    decided_rows = (np.abs(b_all) > eps).all(axis=1)
+    assert 0.05 < decided_rows.mean() < 0.95  # both the sign test and the fallback were exercised
+
+
+def test_equal_for_points_off_the_sphere():
+    """Points off the sphere by more than the sign test allows (|p|^2 - r^2 > eps^2 / 4) take the
+    ray test's arithmetic for every copy."""
+    rng = np.random.default_rng(12)
+    points = deserno_points(99, R) * (1.0 + 1e-7)
+    positions, suns = states(rng, 2000)
+    inspected = np.zeros((2000, len(points)), dtype=bool)
+    np.testing.assert_array_equal(compiled(points, positions, suns, inspected, False),
+                                  reference(points, positions, suns, inspected, False))
+
+
 def test_an_inspected_point_stays_inspected_and_others_are_untouched():
     points = deserno_points(99, R)
     positions = np.array([[0.0, 0.0, 1000.0], [0.0, 0.0, -1000.0]])

@@ -64,38 +64,60 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
     (ambient, diffuse, specular). Returns the inspected count per copy (E,) as float.
 
     Per copy, one branch-free pass over the points (which the compiler turns into vector
-    instructions) marks the points in the cone and lit (binary), or the candidates in the
-    cone, lit and not yet inspected, on which the Blinn-Phong test then runs alone. The flags
-    are handled as bytes (a view of the bool rows): numba's bool arithmetic does not vectorise."""
+    instructions) gives the points in the cone and lit; the binary model marks them, and the
+    Blinn-Phong test runs on those not yet inspected alone. The flags are handled as bytes (a
+    view of the bool rows): numba's bool arithmetic does not vectorise.
+
+    The shadow test by its sign: when the points lie on the sphere to within |c| <= eps^2 / 4,
+    `_seen`'s shadow test gives, in floating point, `b < -eps` (b = s.p_i) wherever
+    eps < |b| <= decisive = min(sun_distance, eps / (8 u)), u = 2^-53:
+    - b < -eps: b^2 > eps^2 > |c|, so disc > 0; root - b = root + |b| rounds to at least
+      |b| > eps; -b - root rounds to at most |b| <= sun_distance: shadowed;
+    - b > eps: root exceeds b by at most |c| / (2 b) + 2 u b + rounding < eps / 2, so
+      root - b > eps fails: lit.
+    A copy with any other point (|b| <= eps: within eps of the terminator; |b| > decisive; NaN)
+    runs `_seen`, the reference's arithmetic with its square root, instead: the same flags
+    either way, about 1.6x faster for the binary model."""
     n = points.shape[0]
     px, py, pz = points[:, 0].copy(), points[:, 1].copy(), points[:, 2].copy()
     c = np.empty(n)  # ray_sphere_hits' |o - c0|^2 - r^2 of each point
-    for i in range(n):
-        c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
     r2 = radius * radius
     eps = 1e-6 * radius  # ray_sphere_hits' default tolerance
-    candidate = np.empty(n, dtype=np.uint8)
+    on_sphere = True
+    for i in range(n):
+        c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
+        on_sphere &= abs(c[i]) <= 0.25 * eps * eps  # the points lie on the sphere: the sign test holds
+    decisive = min(sun_distance, eps / (8.0 * 2.0 ** -53))
+    seen = np.empty(n, dtype=np.uint8)
     counts = np.empty(positions.shape[0])
     for e in range(positions.shape[0]):
         ax, ay, az = positions[e, 0], positions[e, 1], positions[e, 2]
         sx, sy, sz = sun_dirs[e, 0], sun_dirs[e, 1], sun_dirs[e, 2]
         row = inspected[e].view(np.uint8)
+        undecided = 0
+        if on_sphere:
+            for i in range(n):
+                in_view = ax * px[i] + ay * py[i] + az * pz[i] >= r2
+                b = sx * px[i] + sy * py[i] + sz * pz[i]
+                magnitude = abs(b)
+                undecided += np.int64((magnitude <= eps) | (magnitude > decisive) | (b != b))  # b != b: NaN
+                seen[i] = np.uint8(in_view & (b > 0.0))
+        if undecided or not on_sphere:
+            for i in range(n):
+                seen[i] = _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance)
         count = 0
-        if blinn_phong:  # candidates for the Blinn-Phong test: seen and not yet inspected
-            for i in range(n):
-                candidate[i] = _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance) & (row[i] == 0)
-        else:
-            for i in range(n):
-                flag = row[i] | _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance)
-                row[i] = flag
-                count += flag
         if blinn_phong:
             pa2 = ax * ax + ay * ay + az * az
             sun_dot_pa = sx * ax + sy * ay + sz * az
             for i in range(n):
-                if candidate[i] and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius,
-                                                  coeffs, shininess, too_dark, too_bright):
+                if seen[i] and row[i] == 0 and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa,
+                                                             radius, coeffs, shininess, too_dark, too_bright):
                     row[i] = 1
                 count += row[i]
+        else:
+            for i in range(n):
+                flag = row[i] | seen[i]
+                row[i] = flag
+                count += flag
         counts[e] = count
     return counts
