@@ -16,11 +16,11 @@ def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndar
     return out
 
 
-def vectors_from_uniforms(u: np.ndarray, low: float, high: float) -> np.ndarray:
-    """(count, 3) vectors from (count, 3) uniforms in [0, 1): magnitude ~ U[low, high],
-    azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2]."""
-    magnitude = low + (high - low) * u[:, 0]
-    return magnitude[:, None] * direction_from_angles(2.0 * np.pi * u[:, 1], np.pi * (u[:, 2] - 0.5))
+def vectors_from_uniforms(u: np.ndarray, low, high) -> np.ndarray:
+    """(..., 3) vectors from (..., 3) uniforms in [0, 1): magnitude ~ U[low, high] (low and high
+    broadcast against u's leading axes), azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2]."""
+    magnitude = low + (high - low) * u[..., 0]
+    return magnitude[..., None] * direction_from_angles(2.0 * np.pi * u[..., 1], np.pi * (u[..., 2] - 0.5))
 
 
 def sample_initial_conditions(rng: np.random.Generator, count: int, radius, speed, sun_angle):
@@ -28,9 +28,10 @@ def sample_initial_conditions(rng: np.random.Generator, count: int, radius, spee
 
     Each copy takes its own consecutive block of draws, so copy i starts the same whatever the
     number of copies: the first k starts of a seeded batch are the starts of a batch of k.
+    Position and velocity are drawn in one (count, 2, 3) pass (the same arithmetic per element).
     """
     u = rng.random((count, DRAWS_PER_COPY))
-    position = vectors_from_uniforms(u[:, 0:3], *radius)
-    velocity = vectors_from_uniforms(u[:, 3:6], *speed)
+    low, high = np.array([radius[0], speed[0]], dtype=float), np.array([radius[1], speed[1]], dtype=float)
+    vectors = vectors_from_uniforms(u[:, 0:6].reshape(count, 2, 3), low, high)
     sun = sun_angle[0] + (sun_angle[1] - sun_angle[0]) * u[:, 6]
-    return position, velocity, sun
+    return vectors[:, 0], vectors[:, 1], sun
