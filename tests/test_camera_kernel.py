@@ -116,6 +116,40 @@ def test_equal_for_points_off_the_sphere():
                                   reference(points, positions, suns, inspected, False))
 
 
+def test_blinn_phong_equal_about_the_faint_highlight_bound():
+    """The pass skips the specular power where n.h is below the bound at which the highlight
+    could first push a channel past too_bright: deputies placed near the mirror direction of
+    a chosen point, so that its n.h falls on both sides of that bound (and of the point where
+    the highlight really does make it too bright)."""
+    rng = np.random.default_rng(13)
+    points = deserno_points(99, R)
+    count = 6000
+    chosen = rng.integers(0, len(points), count)
+    normal = points[chosen] / R
+
+    def unit(v):
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+    def tilted(axis, angle):  # unit vectors at `angle` (rad) from `axis`, in a random direction
+        other = rng.normal(size=axis.shape)
+        side = unit(other - (other * axis).sum(axis=1, keepdims=True) * axis)
+        return np.cos(angle)[:, None] * axis + np.sin(angle)[:, None] * side
+
+    suns = tilted(normal, np.radians(rng.uniform(5, 60, count)))
+    mirror = 2 * (suns * normal).sum(axis=1, keepdims=True) * normal - suns
+    view = tilted(mirror, np.radians(rng.uniform(0, 40, count)))
+    positions = points[chosen] + rng.uniform(5, 100, (count, 1)) * view
+    half = unit(suns + unit(positions - points[chosen]))
+    n_dot_h = (half * normal).sum(axis=1)
+    room = BRIGHT - (LIGHT["ambient"] + LIGHT["diffuse"]).max()  # k_s = 1
+    bound = room ** (1 / LIGHT["shininess"])
+    assert ((n_dot_h > bound) & (n_dot_h < bound + 1e-3)).sum() > 20
+    assert ((n_dot_h < bound) & (n_dot_h > bound - 1e-3)).sum() > 20
+    inspected = np.zeros((count, len(points)), dtype=bool)
+    got = compiled(points, positions, suns, inspected, True)
+    np.testing.assert_array_equal(got, reference(points, positions, suns, inspected, True))
+
+
 def test_an_inspected_point_stays_inspected_and_others_are_untouched():
     points = deserno_points(99, R)
     positions = np.array([[0.0, 0.0, 1000.0], [0.0, 0.0, -1000.0]])

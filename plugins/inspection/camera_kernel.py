@@ -17,11 +17,13 @@ from numba import njit
 
 @njit(cache=True, nogil=True, inline="always")
 def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius, coeffs, shininess, too_dark,
-                  too_bright):  # pragma: no cover - compiled
+                  too_bright, faint_below):  # pragma: no cover - compiled
     """`blinn_phong_usable` for point i seen from position (ax, ay, az) under the Sun direction
     (sx, sy, sz): every distinct channel within [too_dark, too_bright]. The specular power is
     skipped where a channel is too bright without it (the term only adds, and a rounded sum
-    never falls below a summand)."""
+    never falls below a summand), and where n.h <= faint_below (`_faint_below`: the highlight
+    there is too faint to push any channel past too_bright) while every channel is at least
+    too_dark without it: usable either way."""
     p_dot_pa = ax * px[i] + ay * py[i] + az * pz[i]
     l_dot_n = (sx * px[i] + sy * py[i] + sz * pz[i]) / radius
     sq = pa2 - 2.0 * p_dot_pa + radius * radius
@@ -34,6 +36,12 @@ def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius
     for c in range(coeffs.shape[0]):
         if min(coeffs[c, 0] + coeffs[c, 1] * diffuse_term, 1.0) > too_bright:
             return False
+    if n_dot_h <= faint_below and diffuse_term <= 1.0 + 1e-9:  # False for NaN
+        dark = False
+        for c in range(coeffs.shape[0]):
+            dark |= not (coeffs[c, 0] + coeffs[c, 1] * diffuse_term >= too_dark)
+        if not dark:
+            return True
     specular_term = max(n_dot_h, 0.0) ** shininess
     for c in range(coeffs.shape[0]):
         intensity = coeffs[c, 0] + coeffs[c, 1] * diffuse_term + coeffs[c, 2] * specular_term
@@ -41,6 +49,32 @@ def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius
         if not (too_dark <= intensity <= too_bright):  # NaN is unusable, as in the reference
             return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def _faint_below(coeffs, shininess, too_bright):  # pragma: no cover - compiled
+    """A bound h0 on n.h below which the specular term cannot lift any channel past too_bright:
+    for every channel with k_s > 0, k_a + k_d d + k_s h^shininess stays below too_bright by at
+    least 1e-7 of its room (too_bright - k_a - k_d (1 + 1e-9), at least 1e-6) for every
+    0 <= d <= 1 + 1e-9 and 0 <= h <= h0: a margin no rounding of the sum or of the power (within
+    a few units in the last place) can use up. -1 (no such h) where a coefficient is negative or
+    a channel has too little room."""
+    room = np.inf
+    for c in range(coeffs.shape[0]):
+        ka, kd, ks = coeffs[c, 0], coeffs[c, 1], coeffs[c, 2]
+        if ka < 0.0 or kd < 0.0 or ks < 0.0:
+            return -1.0
+        if ks > 0.0:
+            headroom = too_bright - (ka + kd * (1.0 + 1e-9))
+            if not (headroom >= 1e-6):
+                return -1.0
+            room = min(room, headroom / ks)
+    if not (0.0 < room < np.inf):
+        return -1.0
+    h0 = room ** (1.0 / shininess) * (1.0 - 1e-6 / max(shininess, 1.0))
+    if not (h0 ** shininess <= room * (1.0 - 1e-7)):  # the margin, checked with the power itself
+        return -1.0
+    return h0
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -88,6 +122,7 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
         c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
         on_sphere &= abs(c[i]) <= 0.25 * eps * eps  # the points lie on the sphere: the sign test holds
     decisive = min(sun_distance, eps / (8.0 * 2.0 ** -53))
+    faint_below = _faint_below(coeffs, shininess, too_bright) if blinn_phong else -1.0
     seen = np.empty(n, dtype=np.uint8)
     counts = np.empty(positions.shape[0])
     for e in range(positions.shape[0]):
@@ -111,7 +146,8 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
             sun_dot_pa = sx * ax + sy * ay + sz * az
             for i in range(n):
                 if seen[i] and row[i] == 0 and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa,
-                                                             radius, coeffs, shininess, too_dark, too_bright):
+                                                             radius, coeffs, shininess, too_dark, too_bright,
+                                                             faint_below):
                     row[i] = 1
                 count += row[i]
         else:
