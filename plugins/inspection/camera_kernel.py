@@ -142,13 +142,19 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
                 seen[i] = _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance)
         count = 0
         if blinn_phong:
-            pa2 = ax * ax + ay * ay + az * az
-            sun_dot_pa = sx * ax + sy * ay + sz * az
+            pending = 0  # candidates: seen and not yet inspected (most copies have none on most steps)
             for i in range(n):
-                if seen[i] and row[i] == 0 and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa,
-                                                             radius, coeffs, shininess, too_dark, too_bright,
-                                                             faint_below):
-                    row[i] = 1
+                candidate = seen[i] & (row[i] ^ np.uint8(1))
+                seen[i] = candidate
+                pending += candidate
+            if pending:
+                pa2 = ax * ax + ay * ay + az * az
+                sun_dot_pa = sx * ax + sy * ay + sz * az
+                for i in range(n):
+                    if seen[i] and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius,
+                                                 coeffs, shininess, too_dark, too_bright, faint_below):
+                        row[i] = 1
+            for i in range(n):
                 count += row[i]
         else:
             for i in range(n):
