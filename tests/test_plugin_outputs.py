@@ -44,6 +44,22 @@ class ShortSensor(Sensor):
         return {"value": np.zeros((self.num_envs, 5))}
 
 
+class LateBadSensor(Sensor):
+    """Within its bounds for three measurements, then outside them."""
+    name = "late_bad_sensor"
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        self.calls = 0
+
+    def output_spaces(self):
+        return {"value": spaces.Box(-1.0, 1.0, (1,), np.float64)}
+
+    def measure(self, signals, started):
+        self.calls += 1
+        return {"value": np.full((self.num_envs, 1), 0.0 if self.calls <= 3 else 5.0)}
+
+
 class FloatDone(Done):
     name = "float_done"
 
@@ -51,7 +67,7 @@ class FloatDone(Done):
         return np.zeros(self.num_envs)
 
 
-PLUGINS = (NanReward, WideReward, ShortSensor, FloatDone)
+PLUGINS = (NanReward, WideReward, ShortSensor, LateBadSensor, FloatDone)
 '''
 
 BAD_CASES = {
@@ -111,3 +127,31 @@ def test_output_checks_first_checks_once_always_every_step(tmp_path):
     assert not first.pipeline.checks.due("sensors.camera") and not first.pipeline.checks.due("rewards.delta_v")
     with pytest.raises(ExperimentError, match="check_outputs"):
         load_experiment(EXPERIMENTS / "smoke.yaml", ["env.check_outputs=sometimes"])
+
+
+def test_a_plugin_going_bad_later_is_caught_by_always_and_not_by_first(tmp_path):
+    """`first` stops checking once every plugin's first output was checked (the filter's first
+    real one comes with the first step, after the idle reset); `always` checks every step."""
+    (tmp_path / "bad_plugins.py").write_text(BAD_PLUGINS)
+    path = tmp_path / "late.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: late
+        extends: {EXPERIMENTS / 'quickstart_rta.yaml'}
+        plugins: [bad_plugins.py]
+        env:
+          sensors:
+            late: {{plugin: late_bad_sensor}}
+        """))
+    first = ExperimentVectorEnv(load_experiment(path), num_envs=2)
+    first.reset(seed=0)
+    assert first.pipeline.checks.pending  # the filter has not produced a checked output yet
+    first.step(np.zeros((2, 3)))
+    assert not first.pipeline.checks.pending
+    for _ in range(4):
+        first.step(np.zeros((2, 3)))  # the sensor's bad value is no longer looked at
+    always = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=always"]), num_envs=2)
+    always.reset(seed=0)
+    always.step(np.zeros((2, 3)))
+    always.step(np.zeros((2, 3)))
+    with pytest.raises(PluginOutputError, match=r"env\.sensors\.late \(plugin 'late_bad_sensor'\).*outside"):
+        always.step(np.zeros((2, 3)))
