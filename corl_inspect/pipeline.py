@@ -75,7 +75,7 @@ class Pipeline:
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
         self._all = np.ones(num_envs, dtype=bool)
-        self._info_masks = {"_" + name: self._all for name in info}  # gymnasium's `_key` beside each info key
+        self._info_masks = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
         self._term_masks = {"_" + r.key: self._all for r in self.rewards}
         self._term_info = {r.key: reward_term_info(r.key) for r in self.rewards}
         self.steps = np.zeros(num_envs, dtype=np.int64)
@@ -126,7 +126,7 @@ class Pipeline:
 
     def _after_motion(self, started: np.ndarray, signals: Signals):
         """The stages after the simulator moved, the same for a reset and a step."""
-        running = ~started if started.any() else None  # None: every copy runs (the masks are no-ops)
+        running = ~started
         self._measure(signals, started)
         flags = self._end_flags(signals, running)
         terms, reward = self._rewards(signals, flags, running)
@@ -201,28 +201,25 @@ class Pipeline:
                                    self.signal_spaces[sensor.key])
         self.last_signals = signals
 
-    def _end_flags(self, signals: Signals, running: np.ndarray | None) -> dict[str, np.ndarray]:
-        """Each done's (E,) flag (never for a copy that starts now; `running` None: every copy
-        runs), also as `signals["dones"]`."""
+    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
+        """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
         flags = {}
         for d in self.dones:
             flag = d.plugin.check(signals)
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            flag = np.asarray(flag, dtype=bool)  # never integers used as indices
-            flags[d.key] = flag if running is None else flag & running
+            flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
         signals["dones"] = flags
         return flags
 
-    def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray | None):
-        """Each term by key (0 for a copy that starts now; `running` None: every copy runs) and
-        their (E,) sum, which must be finite."""
+    def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
+        """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
         terms = {}
         for r in self.rewards:
             term = r.plugin.compute(signals, flags)
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
-            terms[r.key] = np.where(running, term, 0.0) if running is not None else np.array(term, dtype=np.float64)
+            terms[r.key] = np.where(running, term, 0.0)
         reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
         if not np.isfinite(reward).all():
             self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
@@ -245,7 +242,12 @@ class Pipeline:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
         obs = np.empty((self.num_envs, self.observation_space.shape[0]), dtype=np.float32)
-        for part, start, end in zip(parts, self._observation_starts, self._observation_edges):
+        for o, part, start, end in zip(self.observations, parts, self._observation_starts, self._observation_edges):
+            if np.shape(part) != (self.num_envs, end - start):  # never broadcast into every copy
+                width = int(end - start)
+                raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "
+                                        f"{np.shape(part)}; it declares ({width},) per copy, so "
+                                        f"{(self.num_envs, width)} for {self.num_envs} copies")
             obs[:, start:end] = part  # cast to float32 as astype would (round to nearest)
         if not np.isfinite(obs).all():
             self._refuse_non_finite(obs)
@@ -268,8 +270,7 @@ class Pipeline:
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
-                info[name] = value
-            info |= self._info_masks
+                info[name], info[self._info_masks[name]] = value, mask
             info[REWARD_TERMS] = terms | self._term_masks
             info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask

@@ -150,6 +150,41 @@ def test_blinn_phong_equal_about_the_faint_highlight_bound():
     np.testing.assert_array_equal(got, reference(points, positions, suns, inspected, True))
 
 
+@pytest.mark.parametrize("radius, sun_scale, sun_distance", [
+    (1e-170, 1.0, AU),   # b^2 underflows: the sign test must not run
+    (1e-160, 1.0, AU),   # b^2 on the subnormal grid
+    (1e150, 1e6, np.inf),  # a non-unit Sun whose b^2 overflows
+    (R, 1.0, np.nan),    # no real Sun distance
+])
+def test_equal_where_the_sign_test_must_step_aside(radius, sun_scale, sun_distance):
+    """Inputs outside the sign test's conditions (found by review) take the ray test's arithmetic."""
+    rng = np.random.default_rng(14)
+    points = deserno_points(99, radius)
+    positions, suns = states(rng, 300, radius)
+    suns = suns * sun_scale
+    inspected = np.zeros((300, len(points)), dtype=bool)
+    out = inspected.copy()
+    inspect_pairs(points, positions, suns, radius, sun_distance, out, False, np.zeros((1, 3)), 1.0, 0.0, 1.0)
+    want = in_view(points, positions, radius) & binary_lit(points, suns, radius, sun_distance)
+    np.testing.assert_array_equal(out, want)
+
+
+def test_blinn_phong_shortcut_steps_aside_for_a_nan_coefficient():
+    """A specular of inf times a light of 0 makes a channel's coefficient NaN: nothing is usable,
+    as in the reference, and the faint-highlight shortcut must not say otherwise."""
+    rng = np.random.default_rng(15)
+    points = deserno_points(99, R)
+    positions, suns = states(rng, 300)
+    ambient, diffuse, specular = np.array([0.1, 0.1]), np.array([0.5, 0.5]), np.array([0.3, np.nan])
+    out = np.zeros((300, len(points)), dtype=bool)
+    inspect_pairs(points, positions, suns, R, AU, out, True, np.stack([ambient, diffuse, specular], axis=1), 100.0,
+                  0.05, 0.83)
+    want = in_view(points, positions, R) & binary_lit(points, suns, R, AU) & blinn_phong_usable(
+        points, R, positions, suns, ambient, diffuse, specular, 100.0, 0.05, 0.83)
+    np.testing.assert_array_equal(out, want)
+    assert not out.any()
+
+
 def test_an_inspected_point_stays_inspected_and_others_are_untouched():
     points = deserno_points(99, R)
     positions = np.array([[0.0, 0.0, 1000.0], [0.0, 0.0, -1000.0]])

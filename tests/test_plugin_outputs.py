@@ -15,7 +15,7 @@ from tests.conftest import EXPERIMENTS
 BAD_PLUGINS = '''
 import numpy as np
 from gymnasium import spaces
-from corl_inspect.plugin import Done, Reward, Sensor
+from corl_inspect.plugin import Done, Observation, Reward, Sensor
 
 
 class NanReward(Reward):
@@ -60,6 +60,17 @@ class LateBadSensor(Sensor):
         return {"value": np.full((self.num_envs, 1), 0.0 if self.calls <= 3 else 5.0)}
 
 
+class FlatObservation(Observation):
+    """One copy's worth of values, (2,), where (E, 2) is due."""
+    name = "flat_observation"
+
+    def space(self):
+        return spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def observe(self, signals):
+        return np.zeros(2)
+
+
 class FloatDone(Done):
     name = "float_done"
 
@@ -67,7 +78,7 @@ class FloatDone(Done):
         return np.zeros(self.num_envs)
 
 
-PLUGINS = (NanReward, WideReward, ShortSensor, LateBadSensor, FloatDone)
+PLUGINS = (NanReward, WideReward, ShortSensor, LateBadSensor, FlatObservation, FloatDone)
 '''
 
 BAD_CASES = {
@@ -115,6 +126,24 @@ def test_a_non_finite_reward_is_refused_even_with_output_checks_off(tmp_path):
     env.reset(seed=0)
     with pytest.raises(PluginOutputError, match=r"nan_reward.*copies \[1\]"):
         env.step(np.zeros((2, 3)))
+
+
+def test_a_mis_shaped_observation_slice_is_refused_even_with_output_checks_off(tmp_path):
+    """Never broadcast into every copy: a (2,) slice for 4 copies is an error naming the slice."""
+    (tmp_path / "bad_plugins.py").write_text(BAD_PLUGINS)
+    path = tmp_path / "flat.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        name: flat
+        extends: {EXPERIMENTS / 'smoke.yaml'}
+        plugins: [bad_plugins.py]
+        env:
+          observation:
+            flat: {{plugin: flat_observation}}
+        """))
+    env = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=never"]), num_envs=4)
+    with pytest.raises(PluginOutputError, match=r"env\.observation\.flat \(plugin 'flat_observation'\) has shape "
+                                                r"\(2,\); it declares \(2,\) per copy, so \(4, 2\)"):
+        env.reset(seed=0)
 
 
 def test_output_checks_first_checks_once_always_every_step(tmp_path):

@@ -52,17 +52,19 @@ def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius
 
 
 @njit(cache=True, nogil=True)
-def _faint_below(coeffs, shininess, too_bright):  # pragma: no cover - compiled
+def _faint_below(coeffs, shininess, too_dark, too_bright):  # pragma: no cover - compiled
     """A bound h0 on n.h below which the specular term cannot lift any channel past too_bright:
     for every channel with k_s > 0, k_a + k_d d + k_s h^shininess stays below too_bright by at
     least 1e-7 of its room (too_bright - k_a - k_d (1 + 1e-9), at least 1e-6) for every
     0 <= d <= 1 + 1e-9 and 0 <= h <= h0: a margin no rounding of the sum or of the power (within
     a few units in the last place) can use up. -1 (no such h) where a coefficient is negative or
-    a channel has too little room."""
+    NaN, too_dark is above 1, or a channel has too little room."""
+    if not (too_dark <= 1.0):  # the shortcut compares the unclipped sum with too_dark
+        return -1.0
     room = np.inf
     for c in range(coeffs.shape[0]):
         ka, kd, ks = coeffs[c, 0], coeffs[c, 1], coeffs[c, 2]
-        if ka < 0.0 or kd < 0.0 or ks < 0.0:
+        if not (ka >= 0.0 and kd >= 0.0 and ks >= 0.0):  # negative or NaN (inf * 0)
             return -1.0
         if ks > 0.0:
             headroom = too_bright - (ka + kd * (1.0 + 1e-9))
@@ -104,7 +106,8 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
 
     The shadow test by its sign: when the points lie on the sphere to within |c| <= eps^2 / 4,
     `_seen`'s shadow test gives, in floating point, `b < -eps` (b = s.p_i) wherever
-    eps < |b| <= decisive = min(sun_distance, eps / (8 u)), u = 2^-53:
+    eps < |b| <= decisive = min(sun_distance, eps / (8 u), 1e150), u = 2^-53, provided b^2 can
+    neither underflow nor overflow there (eps^2 > 1e-290) and sun_distance > 0:
     - b < -eps: b^2 > eps^2 > |c|, so disc > 0; root - b = root + |b| rounds to at least
       |b| > eps; -b - root rounds to at most |b| <= sun_distance: shadowed;
     - b > eps: root exceeds b by at most |c| / (2 b) + 2 u b + rounding < eps / 2, so
@@ -117,12 +120,14 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
     c = np.empty(n)  # ray_sphere_hits' |o - c0|^2 - r^2 of each point
     r2 = radius * radius
     eps = 1e-6 * radius  # ray_sphere_hits' default tolerance
-    on_sphere = True
+    # the sign test's conditions: b^2 neither underflows (eps^2 far above the subnormals) nor
+    # overflows (|b| <= 1e150), and a real, positive Sun distance
+    on_sphere = eps * eps > 1e-290 and sun_distance > 0.0
     for i in range(n):
         c[i] = (px[i] * px[i] + py[i] * py[i] + pz[i] * pz[i]) - radius * radius
         on_sphere &= abs(c[i]) <= 0.25 * eps * eps  # the points lie on the sphere: the sign test holds
-    decisive = min(sun_distance, eps / (8.0 * 2.0 ** -53))
-    faint_below = _faint_below(coeffs, shininess, too_bright) if blinn_phong else -1.0
+    decisive = min(sun_distance, eps / (8.0 * 2.0 ** -53), 1e150)
+    faint_below = _faint_below(coeffs, shininess, too_dark, too_bright) if blinn_phong else -1.0
     seen = np.empty(n, dtype=np.uint8)
     counts = np.empty(positions.shape[0])
     for e in range(positions.shape[0]):

@@ -71,7 +71,7 @@ class CWInspectionSimulator(Simulator):
         self._sun = np.zeros(e)
         self._dv = np.zeros(e)
         self._time = np.zeros(e)
-        self._state: dict[str, np.ndarray] | None = None
+        self._sun_direction: np.ndarray | None = None
 
     def state_spaces(self) -> dict[str, spaces.Box]:
         inf, vec = np.inf, (3,)
@@ -89,16 +89,16 @@ class CWInspectionSimulator(Simulator):
 
     @property
     def state(self) -> dict[str, np.ndarray]:
-        if self._state is None:  # built once per step or reset; every step makes new arrays
-            self._state = {
-                "position": self._x[:, :3],
-                "velocity": self._x[:, 3:],
-                "sun_angle": self._sun,
-                "sun_direction": sun_direction(self._sun),
-                "delta_v": self._dv,
-                "time": self._time,
-            }
-        return self._state
+        if self._sun_direction is None:  # computed once per step or reset; every step makes new arrays
+            self._sun_direction = sun_direction(self._sun)
+        return {
+            "position": self._x[:, :3],
+            "velocity": self._x[:, 3:],
+            "sun_angle": self._sun,
+            "sun_direction": self._sun_direction,
+            "delta_v": self._dv,
+            "time": self._time,
+        }
 
     def step(self, controls: dict[str, np.ndarray]) -> None:
         force = controls["force"]
@@ -107,7 +107,7 @@ class CWInspectionSimulator(Simulator):
         self._sun = wrap_angle(self._sun - p.mean_motion * p.step_size)
         self._dv = np.abs(force).sum(axis=1) / p.mass * p.step_size
         self._time = self._time + p.step_size
-        self._state = None
+        self._sun_direction = None
 
     def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
         count = int(mask.sum())
@@ -136,4 +136,4 @@ class CWInspectionSimulator(Simulator):
         self._sun[mask] = wrap_angle(sun)
         self._dv = np.where(mask, 0.0, self._dv)
         self._time = np.where(mask, 0.0, self._time)
-        self._state = None
+        self._sun_direction = None
