@@ -91,19 +91,24 @@ BAD_CASES = {
 }
 
 
-def _bad_experiment(folder: Path, case: str) -> Path:
+def _experiment_with(folder: Path, name: str, section: str, key: str, plugin: str, base: str = "smoke.yaml") -> Path:
+    """folder/<name>.yaml: experiments/<base> with one of BAD_PLUGINS added under env.<section>.<key>."""
     (folder / "bad_plugins.py").write_text(BAD_PLUGINS)
-    section, plugin, _ = BAD_CASES[case]
-    path = folder / f"{case}.yaml"
+    path = folder / f"{name}.yaml"
     path.write_text(textwrap.dedent(f"""\
-        name: bad_{case}
-        extends: {EXPERIMENTS / 'smoke.yaml'}
+        name: {name}
+        extends: {EXPERIMENTS / base}
         plugins: [bad_plugins.py]
         env:
           {section}:
-            bad: {{plugin: {plugin}}}
+            {key}: {{plugin: {plugin}}}
         """))
     return path
+
+
+def _bad_experiment(folder: Path, case: str) -> Path:
+    section, plugin, _ = BAD_CASES[case]
+    return _experiment_with(folder, f"bad_{case}", section, "bad", plugin)
 
 
 @pytest.mark.parametrize("case", sorted(BAD_CASES))
@@ -130,16 +135,7 @@ def test_a_non_finite_reward_is_refused_even_with_output_checks_off(tmp_path):
 
 def test_a_mis_shaped_observation_slice_is_refused_even_with_output_checks_off(tmp_path):
     """Never broadcast into every copy: a (2,) slice for 4 copies is an error naming the slice."""
-    (tmp_path / "bad_plugins.py").write_text(BAD_PLUGINS)
-    path = tmp_path / "flat.yaml"
-    path.write_text(textwrap.dedent(f"""\
-        name: flat
-        extends: {EXPERIMENTS / 'smoke.yaml'}
-        plugins: [bad_plugins.py]
-        env:
-          observation:
-            flat: {{plugin: flat_observation}}
-        """))
+    path = _experiment_with(tmp_path, "flat", "observation", "flat", "flat_observation")
     env = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=never"]), num_envs=4)
     with pytest.raises(PluginOutputError, match=r"env\.observation\.flat \(plugin 'flat_observation'\) has shape "
                                                 r"\(2,\); it declares \(2,\) per copy, so \(4, 2\)"):
@@ -161,16 +157,7 @@ def test_output_checks_first_checks_once_always_every_step(tmp_path):
 def test_a_plugin_going_bad_later_is_caught_by_always_and_not_by_first(tmp_path):
     """`first` stops checking once every plugin's first output was checked (the filter's first
     real one comes with the first step, after the idle reset); `always` checks every step."""
-    (tmp_path / "bad_plugins.py").write_text(BAD_PLUGINS)
-    path = tmp_path / "late.yaml"
-    path.write_text(textwrap.dedent(f"""\
-        name: late
-        extends: {EXPERIMENTS / 'quickstart_rta.yaml'}
-        plugins: [bad_plugins.py]
-        env:
-          sensors:
-            late: {{plugin: late_bad_sensor}}
-        """))
+    path = _experiment_with(tmp_path, "late", "sensors", "late", "late_bad_sensor", base="quickstart_rta.yaml")
     first = ExperimentVectorEnv(load_experiment(path), num_envs=2)
     first.reset(seed=0)
     assert first.pipeline.checks.pending  # the filter has not produced a checked output yet
