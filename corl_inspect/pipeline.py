@@ -75,7 +75,7 @@ class Pipeline:
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
         self._all = np.ones(num_envs, dtype=bool)
-        self._info_masks = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
+        self._mask_keys = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
         self._term_masks = {"_" + r.key: self._all for r in self.rewards}
         self._term_info = {r.key: reward_term_info(r.key) for r in self.rewards}
         self.steps = np.zeros(num_envs, dtype=np.int64)
@@ -270,7 +270,7 @@ class Pipeline:
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
-                info[name], info[self._info_masks[name]] = value, mask
+                info[name], info[self._mask_keys[name]] = value, mask
             info[REWARD_TERMS] = terms | self._term_masks
             info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
