@@ -19,6 +19,8 @@ return them: whatever they depend on is computed in `__init__`.
 """
 from __future__ import annotations
 
+import functools
+
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Callable, ClassVar
@@ -36,8 +38,15 @@ ComponentKey = Annotated[str, Field(pattern=r"^[A-Za-z_]\w*$", description="the 
 
 def read_signal(signals: Signals, ref: str) -> np.ndarray:
     """The (E, ...) array a `SignalRef` names."""
-    source, field = ref.split(".", 1)
+    source, field = _split_ref(ref)
     return signals[source][field]
+
+
+@functools.lru_cache(maxsize=1024)
+def _split_ref(ref: str) -> tuple[str, str]:
+    """'camera.inspected' -> ('camera', 'inspected'), split once per name (read every step)."""
+    source, field = ref.split(".", 1)
+    return source, field
 
 
 class Params(BaseModel):
