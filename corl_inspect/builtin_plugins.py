@@ -56,6 +56,9 @@ class Scaled(ReadsSource, Observation):
         signal = context.signal_spaces[source][field]  # checked to exist before the build
         self._scale = self._factor(signal)
         self._space = self._scaled_space(signal)
+        # one factor for every element: multiplied as a float64 number (the same products and
+        # dtype as with the factor array, without broadcasting it over the copies)
+        self._multiplier = self._scale[0] if np.all(self._scale == self._scale[0]) else self._scale
 
     def _factor(self, space: spaces.Box) -> np.ndarray:
         size = int(np.prod(space.shape))
@@ -83,7 +86,7 @@ class Scaled(ReadsSource, Observation):
 
     def observe(self, signals: Signals) -> np.ndarray:
         value = read_signal(signals, self.params.source)
-        return value.reshape(value.shape[0], -1) * self._scale
+        return value.reshape(value.shape[0], -1) * self._multiplier
 
 
 class MaxStepsParams(Params):

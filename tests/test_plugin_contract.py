@@ -94,6 +94,24 @@ def test_an_observation_slice_computes_its_space_once_when_built(binary):
     assert part.space() is part.space() and part.space().shape == (1,)
 
 
+@pytest.mark.parametrize("dtype", [np.float64, np.float32, np.int64, np.bool_])
+def test_an_observation_slice_scales_as_its_factor_array_would(binary, dtype):
+    """One factor for every element is applied as a float64 number: the same values and dtype as
+    the factor array (a float32 signal is scaled in float64, not in float32)."""
+    from gymnasium import spaces
+
+    pipeline = make_env(binary).pipeline
+    box = spaces.Box(-1e6, 1e6, (3,), np.float64)
+    context = BuildContext(num_envs=4, simulator=pipeline.simulator, signal_spaces={"s": {"v": box}})
+    uniform = Scaled(ScaledParams(source="s.v", scale=0.01), context)
+    mixed = Scaled(ScaledParams(source="s.v", scale=[0.01, 0.01, 0.02]), context)
+    value = (np.random.default_rng(0).normal(size=(4, 3)) * 100).astype(dtype)
+    got = uniform.observe({"s": {"v": value}})
+    want = value.reshape(4, -1) * np.full(3, 0.01)
+    assert got.dtype == want.dtype == np.float64 and np.array_equal(got, want)
+    np.testing.assert_array_equal(mixed.observe({"s": {"v": value}}), value * np.array([0.01, 0.01, 0.02]))
+
+
 def test_the_experiment_owns_its_derived_facts(binary):
     assert binary.outcomes == ("crash", "lost", "success", "timeout")
     assert binary.episode_columns == ("return", "length", "inspected_fraction", "points_inspected", "delta_v",
