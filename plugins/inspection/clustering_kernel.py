@@ -17,6 +17,13 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _centroid(sums, counts, j, centroids):  # pragma: no cover - compiled
+    """centroids[j] = sums[j] / counts[j], component by component."""
+    for a in range(3):
+        centroids[j, a] = sums[j, a] / counts[j]
+
+
 @njit(cache=True, nogil=True)
 def _lloyd(points, index, n, k, max_iterations, centroids, labels, counts, sums):  # pragma: no cover - compiled
     """Lloyd's k-means of the n points `points[index[:n]]` into k clusters from the evenly ranked
@@ -47,14 +54,15 @@ def _lloyd(points, index, n, k, max_iterations, centroids, labels, counts, sums)
             sums[labels[a]] += points[index[a]]
         for j in range(k):
             if counts[j] > 0:
-                centroids[j] = sums[j] / counts[j]
+                _centroid(sums, counts, j, centroids)
 
 
 @njit(cache=True, nogil=True)
-def _unit(c, out):  # pragma: no cover - compiled
-    norm = np.sqrt(c[0] ** 2 + c[1] ** 2 + c[2] ** 2)
+def _unit(c0, c1, c2, out):  # pragma: no cover - compiled
+    """out (3,) = (c0, c1, c2) / its length; zeros for a (near) zero vector."""
+    norm = np.sqrt(c0 ** 2 + c1 ** 2 + c2 ** 2)
     if norm > 1e-12:
-        out[:] = c / norm
+        out[0], out[1], out[2] = c0 / norm, c1 / norm, c2 / norm
     else:
         out[:] = 0.0
 
@@ -81,7 +89,7 @@ def _row(points, mask, points_per_cluster, max_iterations, out):  # pragma: no c
     for j in range(1, k):
         if counts[j] > counts[largest]:
             largest = j
-    _unit(centroids[largest], out)
+    _unit(centroids[largest, 0], centroids[largest, 1], centroids[largest, 2], out)
 
 
 @njit(cache=True, nogil=True)
@@ -124,13 +132,6 @@ def _nearest_other(px, py, pz, centroids, counts, skip):  # pragma: no cover - c
         if d < best_d:
             best, best_d = j, d
     return best
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _centroid(sums, counts, j, centroids):  # pragma: no cover - compiled
-    """centroids[j] = sums[j] / counts[j], component by component."""
-    for a in range(3):
-        centroids[j, a] = sums[j, a] / counts[j]
 
 
 @njit(cache=True, nogil=True)
@@ -198,10 +199,5 @@ def incremental_rows(points, inspected, started, rows, base_labels, base_sums, b
         if largest < 0:
             out[s, :] = 0.0
         else:
-            c0, c1, c2 = total[largest, 0] / count[largest], total[largest, 1] / count[largest], \
-                total[largest, 2] / count[largest]
-            norm = np.sqrt(c0 ** 2 + c1 ** 2 + c2 ** 2)  # _unit's arithmetic
-            if norm > 1e-12:
-                out[s, 0], out[s, 1], out[s, 2] = c0 / norm, c1 / norm, c2 / norm
-            else:
-                out[s, :] = 0.0
+            _centroid(total, count, largest, centroids)
+            _unit(centroids[largest, 0], centroids[largest, 1], centroids[largest, 2], out[s])
