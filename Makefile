@@ -95,11 +95,8 @@ safety-results: install
 # and <experiment>_10_seeds_with_rta. About 3.5 hours per model on 2 cores.
 ROW_A_SEEDS ?= 0 1 2 3 4 5 6 7 8 9
 define row_a
-	if [ -d runs/row_a/$(1) ]; then \
-	  $(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a --resume $(TRAIN_ARGS); \
-	else \
-	  $(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a $(TRAIN_ARGS); \
-	fi
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a \
+	  $$([ -d runs/row_a/$(1) ] && echo --resume) $(TRAIN_ARGS)
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds,)
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds_with_rta,--set env.filters=@experiments/parts/rta.yaml)
 endef
