@@ -6,6 +6,7 @@
     corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
+    corl-inspect pool EVAL_DIR EVAL_DIR [...] --output DIR       evaluations of disjoint seeds as one summary
     corl-inspect compare RUN_DIR [RUN_DIR ...] --output DIR [--reference FILE]
     corl-inspect export RUN_DIR [--checkpoint final|best|PATH]
 """
@@ -139,6 +140,15 @@ def _compare(args) -> int:
     return 0
 
 
+def _pool(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.evaluation.pool import pool_evaluations
+
+    pool_evaluations([Path(d) for d in args.evaluations], Path(args.output))
+    return 0
+
+
 def _export(args) -> int:
 
     from corl_inspect.evaluation.export import export_run
@@ -197,6 +207,11 @@ def main(argv: list[str] | None = None) -> int:
     rp.add_argument("--episodes", type=int, nargs="+", default=[0], help="evaluation starts to draw (default 0)")
     rp.add_argument("--no-animation", action="store_true", help="skip the GIF (and MP4) animation")
     rp.set_defaults(run=_report)
+    po = sub.add_parser("pool", help="evaluations of disjoint seeds of one experiment (parts of a sweep trained "
+                                     "apart) as the one summary their joint evaluation gives")
+    po.add_argument("evaluations", nargs="+", help="eval folders (RUN/eval, or a copy of one) or run folders")
+    po.add_argument("--output", required=True, help="folder for the pooled episodes.csv, summary.md and summary.json")
+    po.set_defaults(run=_pool)
     cp = sub.add_parser("compare", help="several runs side by side: one table, overlaid IQM training curves")
     cp.add_argument("run_dirs", nargs="+", help="run folders, RUNS/<experiment>")
     cp.add_argument("--output", required=True, help="folder for compare.md and the figures")

@@ -187,3 +187,57 @@ def test_a_filter_added_at_evaluation_is_in_the_summary(evaluated, tmp_path):
     assert summary["overrides"][-1].startswith("env.filters=@")
     rows = read_rows(run / "eval" / "episodes.csv")
     assert all("rta_interventions" in r for r in rows)
+
+
+def _split_run(run, tmp_path, keep):
+    """A copy of `run` holding only seed `keep` (a part of a sweep trained apart), evaluated anew."""
+    part = tmp_path / f"part_{keep}" / "smoke"
+    shutil.copytree(run, part, ignore=shutil.ignore_patterns("eval"))
+    for other in part.glob("seed_*"):
+        if other.name != f"seed_{keep}":
+            shutil.rmtree(other)
+    evaluate_run(part, episodes=6, reps=500, printer=lambda line: None)
+    return part
+
+
+def test_pooled_parts_give_the_joint_evaluation_bit_for_bit(evaluated, tmp_path):
+    """Seeds 0 and 1 evaluated apart and pooled: the same episodes file, and the same summary
+    (every IQM, interval and rate) as the evaluation of both at once."""
+    both = tmp_path / "both" / "smoke"  # other tests evaluate the shared run with other settings
+    shutil.copytree(evaluated[0], both, ignore=shutil.ignore_patterns("eval"))
+    joint = evaluate_run(both, episodes=6, reps=500, printer=lambda line: None)
+    parts = [_split_run(both, tmp_path, 1), _split_run(both, tmp_path, 0)]  # in either order
+    assert main(["pool", str(parts[0]), str(parts[1] / "eval"), "--output", str(tmp_path / "pooled")]) == 0
+    pooled = json.loads((tmp_path / "pooled" / "summary.json").read_text())
+    assert (tmp_path / "pooled" / "episodes.csv").read_text() == (both / "eval" / "episodes.csv").read_text()
+    for key in ("metrics", "reward_terms", "outcome_rates", "outcome_rates_per_seed", "seeds", "experiment_digest"):
+        assert pooled[key] == joint[key], key
+    assert [p["seeds"] for p in pooled["pooled_from"]] == [[1], [0]]
+    assert "Pooled from" in (tmp_path / "pooled" / "summary.md").read_text()
+
+
+def test_pool_refuses_parts_that_do_not_belong_together(evaluated, tmp_path, capsys):
+    run, _ = evaluated
+    zero, one = _split_run(run, tmp_path, 0), _split_run(run, tmp_path, 1)
+    out = tmp_path / "pooled"
+    assert main(["pool", str(zero), str(zero), "--output", str(out)]) == 2  # the same seed twice
+    assert "seed 0 is also in" in capsys.readouterr().err
+    other = tmp_path / "other" / "smoke"
+    shutil.copytree(one, other, ignore=shutil.ignore_patterns("eval"))
+    evaluate_run(other, episodes=5, reps=500, printer=lambda line: None)  # other episodes
+    assert main(["pool", str(zero), str(other), "--output", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "summary.json: episodes_per_seed: differs from" in err and "given: 5" in err
+    evaluate_run(other, episodes=6, reps=500, printer=lambda line: None,
+                 overrides=["env.rewards.delta_v.weight=0.05"])  # another evaluated experiment
+    assert main(["pool", str(zero), str(other), "--output", str(out)]) == 2
+    assert "experiment_digest: differs" in capsys.readouterr().err
+    before = (zero / "eval" / "summary.json").read_text()
+    assert main(["pool", str(zero), str(one), "--output", str(zero / "eval")]) == 2  # would overwrite a part
+    assert (zero / "eval" / "summary.json").read_text() == before
+    legacy = json.loads(before)
+    del legacy["columns"]
+    (one / "eval" / "summary.json").write_text(json.dumps(legacy))
+    assert main(["pool", str(zero), str(one), "--output", str(out)]) == 2
+    assert "lacks columns" in capsys.readouterr().err
+    assert not out.exists()  # refused before anything is written

@@ -6,6 +6,7 @@ episode metric, of each reward term's episode sum, and the outcome rates.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -54,22 +55,43 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     return summary
 
 
+def summary_columns(experiment: Experiment) -> list[dict[str, Any]]:
+    """Each episode column the summary bootstraps, in the experiment's order (which seeds its
+    bootstrap): name, label, scale, and whether it is a reward term's episode sum."""
+    return [{"name": name, "label": experiment.measure(name).label, "scale": experiment.measure(name).scale,
+             "term": name in experiment.term_metrics} for name in experiment.episode_columns]
+
+
+def experiment_digest(experiment: Experiment) -> str:
+    """sha256 of the evaluated experiment without its seed list: equal for every seed of one run,
+    and for runs of the same file and overrides trained on other days or machines."""
+    plain = experiment.to_plain()
+    plain.get("training", {}).pop("seeds", None)
+    return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()
+
+
 def summarise(experiment: Experiment, rows: list[dict[str, Any]], reps: int = 10_000) -> dict[str, Any]:
     """IQM [95 % CI] over seeds and episodes of every episode column, and outcome rates."""
+    summary = summarise_rows(experiment.name, summary_columns(experiment), experiment.outcomes, rows, reps)
+    summary["experiment_digest"] = experiment_digest(experiment)
+    return summary
+
+
+def summarise_rows(name: str, columns: list[dict[str, Any]], outcomes: Sequence[str], rows: list[dict[str, Any]],
+                   reps: int = 10_000) -> dict[str, Any]:
+    """`summarise` from the columns' description alone (what `pool` has of an evaluation)."""
     seeds = sorted({r["seed"] for r in rows})
     episodes = sorted({r["episode"] for r in rows})
     index = {(r["seed"], r["episode"]): r for r in rows}
     metrics: dict[str, Any] = {}
     terms: dict[str, Any] = {}  # the reward terms' episode sums, in a table of their own
-    for i, name in enumerate(experiment.episode_columns):  # the bootstrap's seed: the column's place
-        matrix = np.array([[index[(s, e)][name] for e in episodes] for s in seeds], dtype=float)
-        measure = experiment.measure(name)
-        estimate = iqm_interval(matrix, reps=reps, seed=i).scaled(measure.scale)
-        table = terms if name in experiment.term_metrics else metrics
-        table[name] = {"label": measure.label, "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
-    outcomes = experiment.outcomes
+    for i, column in enumerate(columns):  # the bootstrap's seed: the column's place
+        matrix = np.array([[index[(s, e)][column["name"]] for e in episodes] for s in seeds], dtype=float)
+        estimate = iqm_interval(matrix, reps=reps, seed=i).scaled(column["scale"])
+        table = terms if column["term"] else metrics
+        table[column["name"]] = {"label": column["label"], "iqm": estimate.value, "ci95": [estimate.low, estimate.high]}
     rates = {o: float(np.mean([r["outcome"] == o for r in rows])) for o in outcomes}
     per_seed = {str(s): {o: float(np.mean([index[(s, e)]["outcome"] == o for e in episodes])) for o in outcomes}
                 for s in seeds}
-    return {"experiment": experiment.name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed,
-            "reward_terms": terms}
+    return {"experiment": name, "metrics": metrics, "outcome_rates": rates, "outcome_rates_per_seed": per_seed,
+            "reward_terms": terms, "columns": columns, "bootstrap_reps": reps}

@@ -16,6 +16,7 @@ def summary_body(summary: dict[str, Any]) -> str:
              f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
              f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
              f"overrides: {', '.join(summary['overrides']) or 'none'}.",
+             *_pooled(summary),
              "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval"
              + (" (with a single seed the bootstrap over seeds has nothing to resample: the interval is a point)."
                 if len(summary["seeds"]) < 2 else "."), "",
@@ -30,6 +31,15 @@ def summary_body(summary: dict[str, Any]) -> str:
                   "| reward term | per episode |", "|---|---|"]
         lines += [f"| {v['label'].removeprefix('reward: ')} | {_cell(v)} |" for v in terms.values()]
     return "\n".join(lines) + "\n"
+
+
+def _pooled(summary: dict[str, Any]) -> list[str]:
+    """The parts a pooled summary joined (`corl-inspect pool`), one line; none for one evaluation."""
+    parts = summary.get("pooled_from", [])
+    if not parts:
+        return []
+    return ["Pooled from " + "; ".join(f"`{p['folder']}` (seeds {', '.join(map(str, p['seeds']))})" for p in parts)
+            + ": each part evaluated on its own, the same starts and experiment."]
 
 
 def _cell(value: dict[str, Any]) -> str:
