@@ -1,14 +1,15 @@
 """End-to-end PPO training speed (sampling + learning), RLlib against a minimal loop doing the same work.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.train_throughput [--iterations-paper 8] [--iterations-tuned 4]
-        [--connectors lean rllib]
+        [--variants lean rllib_runner rllib]
 
 Two settings of the binary experiment: the paper's (1 env, batch 1500, minibatch 1500, 30 epochs)
 and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For each: env-steps/s
 of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread) and of
 `benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
-and the ratio; RLlib once per `--connectors` choice (`algorithm.connectors`: our lean sampling
-pipelines or RLlib's defaults). Where Stable-Baselines3 is installed (the `bench` extra), its PPO
+and the ratio; RLlib once per `--variants` choice: `lean` (our sampling connectors and env
+runner), `rllib_runner` (our connectors, RLlib's SingleAgentEnvRunner), `rllib` (RLlib's default
+connector pipelines and env runner); all three train bit-identically. Where Stable-Baselines3 is installed (the `bench` extra), its PPO
 on the same work is a second yardstick (`benchmarks/sb3_ppo.py`; `--no-sb3` leaves it out). Time
 is measured from the first iteration's end, so set-up is left out.
 """
@@ -35,8 +36,12 @@ SETTINGS = {
 }
 
 
-def experiment_for(s: dict, connectors: str = "lean"):
-    return load_experiment(BINARY, [f"algorithm.connectors={connectors}",
+VARIANTS = {"lean": ("lean", "lean"), "rllib_runner": ("lean", "rllib"), "rllib": ("rllib", "rllib")}  # connectors, runner
+
+
+def experiment_for(s: dict, variant: str = "lean"):
+    connectors, runner = VARIANTS[variant]
+    return load_experiment(BINARY, [f"algorithm.connectors={connectors}", f"algorithm.env_runner={runner}",
                                     f"algorithm.num_envs_per_env_runner={s['num_envs']}",
                                     f"algorithm.train_batch_size={s['batch']}",
                                     f"algorithm.minibatch_size={s['minibatch']}",
@@ -62,7 +67,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations-paper", type=int, default=8)
     parser.add_argument("--iterations-tuned", type=int, default=4)
-    parser.add_argument("--connectors", nargs="+", default=["lean", "rllib"], choices=["lean", "rllib"])
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     parser.add_argument("--no-sb3", action="store_true", help="leave out the Stable-Baselines3 yardstick")
     args = parser.parse_args()
     import ray
@@ -75,15 +80,15 @@ def main() -> None:
     _init_ray(None, quiet=True)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"torch {torch.__version__}, ray {ray.__version__}")
-    print(f"{'setting':<8} {'connectors':<10} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
+    print(f"{'setting':<8} {'sampling':<12} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
     for name, s in SETTINGS.items():
         iterations = args.iterations_paper if name == "paper" else args.iterations_tuned
-        rllib = {c: rllib_rate(experiment_for(s, c), iterations) for c in args.connectors}
+        rllib = {v: rllib_rate(experiment_for(s, v), iterations) for v in args.variants}
         experiment = experiment_for(s)
         minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations=1)  # warm-up
         minimal = minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations)
         for c, rate in rllib.items():
-            print(f"{name:<8} {c:<10} {rate:>14,.0f} {minimal:>16,.0f} {rate / minimal:>16.2f}", flush=True)
+            print(f"{name:<8} {c:<12} {rate:>14,.0f} {minimal:>16,.0f} {rate / minimal:>16.2f}", flush=True)
         if sb3_available and not args.no_sb3:
             from benchmarks.sb3_ppo import run as sb3_run
 

@@ -58,6 +58,9 @@ class AlgorithmSpec(Strict):
     connectors: Literal["lean", "rllib"] = Field(
         default="lean", description="sampling's connector pipelines: lean (one piece each way, bit-identical "
                                     "results) or rllib (RLlib's defaults)")
+    env_runner: Literal["lean", "rllib"] = Field(
+        default="lean", description="sampling's env runner: lean (RLlib's with its per-copy bookkeeping made lean, "
+                                    "bit-identical results) or rllib (RLlib's SingleAgentEnvRunner)")
     rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")
 
     @model_validator(mode="after")

@@ -8,18 +8,19 @@ from corl_inspect import load_experiment
 from tests.conftest import EXPERIMENTS
 
 
-def _train(connectors: str, iterations: int):
+def _train(connectors: str, iterations: int, env_runner: str = "lean"):
+    from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
+
     from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.env_runner import EnvRunner
     from corl_inspect.training.ppo_config import ppo_config
 
     experiment = load_experiment(EXPERIMENTS / "smoke.yaml", [
-        f"algorithm.connectors={connectors}", "algorithm.num_envs_per_env_runner=3",
-        "training.evaluation.every=1"])
+        f"algorithm.connectors={connectors}", f"algorithm.env_runner={env_runner}",
+        "algorithm.num_envs_per_env_runner=3", "training.evaluation.every=1"])
     torch.manual_seed(0)
     algo = ExperimentPPO(config=ppo_config(experiment, seed=5))
-    from corl_inspect.training.env_runner import EnvRunner
-
-    assert isinstance(algo.env_runner, EnvRunner)
+    assert type(algo.env_runner) is (EnvRunner if env_runner == "lean" else SingleAgentEnvRunner)
     try:
         results = [algo.train() for _ in range(iterations)]
         weights = {k: v.detach().numpy().copy() for k, v in algo.get_module().state_dict().items()}
@@ -44,9 +45,12 @@ def _numbers(result, prefix=""):
     return out
 
 
-def test_lean_and_default_connectors_train_bit_identically(ray_session):
+@pytest.mark.parametrize("connectors, env_runner", [("rllib", "lean"), ("lean", "rllib")])
+def test_lean_and_default_sampling_train_bit_identically(ray_session, connectors, env_runner):
+    """The lean connectors against RLlib's pipelines, and the lean env runner against RLlib's
+    SingleAgentEnvRunner (each with the other part lean)."""
     lean_results, lean_weights = _train("lean", 3)
-    rllib_results, rllib_weights = _train("rllib", 3)
+    rllib_results, rllib_weights = _train(connectors, 3, env_runner)
     assert lean_weights.keys() == rllib_weights.keys()
     for name in lean_weights:
         np.testing.assert_array_equal(lean_weights[name], rllib_weights[name], err_msg=name)

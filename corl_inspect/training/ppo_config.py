@@ -7,6 +7,7 @@ import gymnasium as gym
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
@@ -43,7 +44,7 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             num_env_runners=a.num_env_runners,
             num_envs_per_env_runner=a.num_envs_per_env_runner,
             gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT,
-            env_runner_cls=EnvRunner,  # RLlib's, without the on_episode_step calls that no callback listens to
+            env_runner_cls=EnvRunner if a.env_runner == "lean" else SingleAgentEnvRunner,
             **(lean_env_runner_options() if a.connectors == "lean" else {}),
         )
         .training(
