@@ -92,7 +92,8 @@ safety-results: install
 # Issue 10, row (a): the tuned policies, trained without the filter (10 seeds x 2 M env steps,
 # into runs/row_a, going on from its checkpoints if a run is there), evaluated without the RTA
 # filter and with it added (100 episodes per seed each), into results/safety/<experiment>_10_seeds
-# and <experiment>_10_seeds_with_rta. About 3.5 hours per model on 2 cores.
+# and <experiment>_10_seeds_with_rta. About 3.5 hours per model on 2 cores (one model:
+# `make safety-row-a-tuned_blinn_phong`).
 ROW_A_SEEDS ?= 0 1 2 3 4 5 6 7 8 9
 define row_a
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a \
@@ -101,9 +102,9 @@ define row_a
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds_with_rta,--set env.filters=@experiments/parts/rta.yaml)
 endef
 .PHONY: safety-row-a
-safety-row-a: install
-	$(call row_a,tuned_binary)
-	$(call row_a,tuned_blinn_phong)
+safety-row-a: safety-row-a-tuned_binary safety-row-a-tuned_blinn_phong
+safety-row-a-%: install
+	$(call row_a,$*)
 
 # Issue 16, "time to result": both models trained until each seed's in-training evaluation meets
 # the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it.
