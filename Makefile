@@ -93,7 +93,7 @@ safety-results: install
 # into runs/row_a, going on from its checkpoints if a run is there), evaluated without the RTA
 # filter and with it added (100 episodes per seed each), into results/safety/<experiment>_10_seeds
 # and <experiment>_10_seeds_with_rta. About 3.5 hours per model on 2 cores (one model:
-# `make safety-row-a-tuned_blinn_phong`).
+# `make safety-row-a-tuned_blinn_phong`; safety-row-a runs the two one after the other).
 ROW_A_SEEDS ?= 0 1 2 3 4 5 6 7 8 9
 define row_a
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a \
@@ -102,7 +102,9 @@ define row_a
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds_with_rta,--set env.filters=@experiments/parts/rta.yaml)
 endef
 .PHONY: safety-row-a
-safety-row-a: safety-row-a-tuned_binary safety-row-a-tuned_blinn_phong
+safety-row-a: install
+	$(call row_a,tuned_binary)
+	$(call row_a,tuned_blinn_phong)
 safety-row-a-%: install
 	$(call row_a,$*)
 

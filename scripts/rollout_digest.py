@@ -5,7 +5,7 @@
 For each experiment (default: a set covering both illumination models, both cluster methods and
 the RTA filter), seeded random-action rollouts at E = 1, E = 64 and through `gymnasium.make`;
 every observation, reward, termination, truncation and info array (keys and values, bytes and
-dtypes) goes into one sha256 per case. Run it before and after a change and compare the lines.
+dtypes; the episodes' wall time `t` by its key only) goes into one sha256 per case. Run it before and after a change and compare the lines.
 The digests are this machine's: other CPUs may round differently in compiled code.
 """
 from __future__ import annotations
@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import corl_inspect
+from corl_inspect.episodes import WALL_TIME_KEY
 from corl_inspect.load import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,11 +27,13 @@ DEFAULT = ("quickstart", "quickstart_blinn_phong", "quickstart_rta_penalty", "qu
            "inspection_blinn_phong@env.sensors.cluster.method=incremental")
 
 
-def _feed(h, value) -> None:
+def _feed(h, value, parent: str = "") -> None:
     if isinstance(value, dict):
         for key in value:  # in the env's order: key order is part of what it gives
             h.update(repr(key).encode())
-            _feed(h, value[key])
+            if parent == "episode" and key in (WALL_TIME_KEY, "_" + WALL_TIME_KEY):
+                continue  # the episode's wall time differs run to run
+            _feed(h, value[key], key)
     elif isinstance(value, (list, tuple)):
         h.update(f"seq{len(value)}".encode())
         for item in value:

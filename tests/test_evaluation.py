@@ -234,7 +234,16 @@ def test_pool_refuses_parts_that_do_not_belong_together(evaluated, tmp_path, cap
     assert "experiment_digest: differs" in capsys.readouterr().err
     before = (zero / "eval" / "summary.json").read_text()
     assert main(["pool", str(zero), str(one), "--output", str(zero / "eval")]) == 2  # would overwrite a part
-    assert (zero / "eval" / "summary.json").read_text() == before
+    assert main(["pool", str(zero / "eval"), str(one), "--output", str(zero)]) == 2  # or hide it
+    assert (zero / "eval" / "summary.json").read_text() == before and not (zero / "summary.json").exists()
+    capsys.readouterr()
+    broken = tmp_path / "broken"
+    shutil.copytree(one / "eval", broken)
+    lines = (broken / "episodes.csv").read_text().splitlines()
+    lines[3] = ",".join(lines[3].split(",")[:5])  # a row cut short
+    (broken / "episodes.csv").write_text("\n".join(lines) + "\n")
+    assert main(["pool", str(zero), str(broken), "--output", str(out)]) == 2
+    assert "episodes.csv: line 4 is not a whole episode row" in capsys.readouterr().err
     legacy = json.loads(before)
     del legacy["columns"]
     (one / "eval" / "summary.json").write_text(json.dumps(legacy))

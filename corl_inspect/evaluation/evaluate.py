@@ -20,6 +20,7 @@ from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import load_policy
 from corl_inspect.rollout import first_episodes
+from corl_inspect.run_info import git_revision
 from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder, write_csv, write_text
 
 
@@ -48,7 +49,8 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     summary = summarise(first, rows, reps=reps)
     summary.update({"episodes_per_seed": episodes, "seeds": [s.seed for s in seeds], "start_seed": start_seed,
                     "checkpoint": checkpoint, "overrides": [*first.evaluation_overrides, *overrides],
-                    "seconds": round(time.perf_counter() - started, 1)})
+                    "seconds": round(time.perf_counter() - started, 1), "code": git_revision(),
+                    "checkpoints": {str(s.seed): chosen[s.seed].name for s in seeds}})
     write_text(out / SUMMARY_JSON, json.dumps(summary, indent=1))
     write_text(out / SUMMARY_MD, summary_markdown(summary))
     printer(f"wrote {out / EPISODES_FILE}, {out / SUMMARY_MD} and {out / SUMMARY_JSON}")
@@ -62,10 +64,14 @@ def summary_columns(experiment: Experiment) -> list[dict[str, Any]]:
              "term": name in experiment.term_metrics} for name in experiment.episode_columns]
 
 
+DIGEST_IGNORES = ("description", "report")  # top-level keys that change no number of an evaluation
+
+
 def experiment_digest(experiment: Experiment) -> str:
-    """sha256 of the evaluated experiment without its seed list: equal for every seed of one run,
-    and for runs of the same file and overrides trained on other days or machines."""
-    plain = experiment.to_plain()
+    """sha256 of the evaluated experiment as resolved (every file and override; a default left
+    out and one restated differ) without its seed list, description and report settings: equal
+    for every seed of one run, and for runs of the same files and overrides trained elsewhere."""
+    plain = {k: v for k, v in experiment.to_plain().items() if k not in DIGEST_IGNORES}
     plain.get("training", {}).pop("seeds", None)
     return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()
 

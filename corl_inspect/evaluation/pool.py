@@ -38,9 +38,11 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
         raise ExperimentError("pool needs at least two evaluations", given=[str(f) for f in folders])
     parts = [read_part(Path(f)) for f in folders]
     output = Path(output)
-    for part in parts:  # writing there would replace a part's own files
-        if output.resolve() == part.folder.resolve():
-            raise ExperimentError("the output is one of the evaluations pooled; name another folder", file=str(output))
+    for part in parts:  # writing there would replace a part's own files (or hide them behind new ones)
+        mine = {part.folder.resolve(), *([part.folder.parent.resolve()] if part.folder.name == EVAL_DIR else [])}
+        if output.resolve() in mine:
+            raise ExperimentError("the output is one of the evaluations pooled (or its run folder); name another "
+                                  "folder", file=str(output))
     first = parts[0]
     for part in parts[1:]:
         for key in SAME:
@@ -49,6 +51,9 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
                                       "only evaluations of the same experiment, episodes, starts, checkpoint and "
                                       "bootstrap pool", file=str(part.folder / SUMMARY_JSON), key=key,
                                       given=_short(part.summary[key]))
+        if list(part.rows[0]["text"]) != list(first.rows[0]["text"]):
+            raise ExperimentError(f"its columns differ from {first.folder / EPISODES_FILE}'s", key="columns",
+                                  file=str(part.folder / EPISODES_FILE), given=_short(list(part.rows[0]["text"])))
     owner: dict[int, Path] = {}
     for part in parts:
         for seed in part.summary["seeds"]:
@@ -63,11 +68,13 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
                     "seeds": sorted(owner), "start_seed": s["start_seed"], "checkpoint": s["checkpoint"],
                     "overrides": s["overrides"], "seconds": round(sum(p.summary.get("seconds", 0.0) for p in parts), 1),
                     "pooled_from": [{"folder": str(p.folder), "seeds": p.summary["seeds"],
-                                     "overrides": p.summary["overrides"]} for p in parts]})
+                                     "overrides": p.summary["overrides"], "code": p.summary.get("code"),
+                                     "checkpoints": p.summary.get("checkpoints")} for p in parts]})
+    texts = {SUMMARY_JSON: json.dumps(summary, indent=1), SUMMARY_MD: summary_markdown(summary)}  # before writing
     output.mkdir(parents=True, exist_ok=True)
     write_csv(output / EPISODES_FILE, [r["text"] for r in rows], columns=first.rows[0]["text"].keys())
-    write_text(output / SUMMARY_JSON, json.dumps(summary, indent=1))
-    write_text(output / SUMMARY_MD, summary_markdown(summary))
+    for name, text in texts.items():
+        write_text(output / name, text)
     printer(f"pooled {len(owner)} seeds from {len(parts)} evaluations into {output / SUMMARY_MD}")
     return summary
 
@@ -84,6 +91,8 @@ def read_part(folder: Path) -> Part:
         summary = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ExperimentError(f"not JSON: {exc}", file=str(path)) from None
+    if not isinstance(summary, dict):
+        raise ExperimentError("not an evaluation summary (a JSON object)", file=str(path), given=_short(summary))
     missing = [k for k in (*SAME, "seeds", "outcome_rates", "overrides") if k not in summary]
     if missing:
         raise ExperimentError(f"lacks {', '.join(missing)}: written before evaluations could pool; evaluate the run "
@@ -96,8 +105,14 @@ def read_part(folder: Path) -> Part:
     absent = [n for n in ("seed", "episode", "outcome", *names) if n not in text_rows[0]]
     if absent:
         raise ExperimentError(f"has no column {absent[0]!r} that {SUMMARY_JSON} names", file=str(folder / EPISODES_FILE))
-    rows = [{"seed": int(r["seed"]), "episode": int(r["episode"]), "outcome": r["outcome"],
-             **{n: float(r[n]) for n in names}, "text": r} for r in text_rows]
+    rows = []
+    for line, r in enumerate(text_rows, start=2):  # the header is line 1
+        try:
+            rows.append({"seed": int(r["seed"]), "episode": int(r["episode"]), "outcome": r["outcome"],
+                         **{n: float(r[n]) for n in names}, "text": r})
+        except (TypeError, ValueError):
+            raise ExperimentError(f"line {line} is not a whole episode row (a number missing or unreadable)",
+                                  file=str(folder / EPISODES_FILE), given=_short(dict(r))) from None
     expected = {(s, e) for s in summary["seeds"] for e in range(summary["episodes_per_seed"])}
     found = [(r["seed"], r["episode"]) for r in rows]
     if len(found) != len(expected) or set(found) != expected:

@@ -38,8 +38,16 @@ def _pooled(summary: dict[str, Any]) -> list[str]:
     parts = summary.get("pooled_from", [])
     if not parts:
         return []
-    return ["Pooled from " + "; ".join(f"`{p['folder']}` (seeds {', '.join(map(str, p['seeds']))})" for p in parts)
+    return ["Pooled from " + "; ".join(f"`{p['folder']}` (seeds {', '.join(map(str, p['seeds']))}{_commit(p)})"
+                                       for p in parts)
             + ": each part evaluated on its own, the same starts and experiment."]
+
+
+def _commit(part: dict[str, Any]) -> str:
+    code = part.get("code") or {}
+    if not code.get("commit"):
+        return ""
+    return f", code {code['commit'][:10]}" + (" with local changes" if code.get("dirty") else "")
 
 
 def _cell(value: dict[str, Any]) -> str:
