@@ -108,6 +108,22 @@ safety-row-a: install
 safety-row-a-%: install
 	$(call row_a,$*)
 
+# Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
+# tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25
+# minutes on 2 cores), evaluates them both ways and pools all ten into
+# results/safety/tuned_blinn_phong_10_seeds{,_with_rta} (docs/evaluation.md, "pooled").
+ROW_A_REST := runs/row_a_seeds_8_9/tuned_blinn_phong
+.PHONY: safety-row-a-blinn-phong-rest
+safety-row-a-blinn-phong-rest: install
+	$(VENV)/bin/corl-inspect train experiments/tuned_blinn_phong.yaml --seeds 8 9 --output runs/row_a_seeds_8_9 \
+	  $$([ -d $(ROW_A_REST) ] && echo --resume) $(TRAIN_ARGS)
+	$(call evaluated_into,$(ROW_A_REST),tuned_blinn_phong_seeds_8_9,)
+	$(call evaluated_into,$(ROW_A_REST),tuned_blinn_phong_seeds_8_9_with_rta,--set env.filters=@experiments/parts/rta.yaml)
+	$(VENV)/bin/corl-inspect pool results/safety/tuned_blinn_phong_seeds_0_7 results/safety/tuned_blinn_phong_seeds_8_9 \
+	  --output results/safety/tuned_blinn_phong_10_seeds
+	$(VENV)/bin/corl-inspect pool results/safety/tuned_blinn_phong_seeds_0_7_with_rta \
+	  results/safety/tuned_blinn_phong_seeds_8_9_with_rta --output results/safety/tuned_blinn_phong_10_seeds_with_rta
+
 # Issue 16, "time to result": both models trained until each seed's in-training evaluation meets
 # the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it.
 .PHONY: time-to-result
