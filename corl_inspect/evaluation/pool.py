@@ -4,8 +4,9 @@ A sweep whose seeds were trained in parts (on other days, machines or clusters),
 folder evaluated on its own, pools into the summary that one evaluation of all the seeds would
 have written: the same rows, the same bootstrap, bit for bit (each seed is evaluated alone on the
 same seeded starts, and the bootstrap resamples within seeds). The parts must agree on the
-evaluated experiment (its digest: the resolved file and overrides, seeds aside), the episodes, the
-starts, the checkpoint choice and the bootstrap; no seed may be in two parts.
+evaluated experiment (its digest: the resolved files and overrides; seeds, description and report
+aside), the episodes, the starts, the checkpoint choice, the bootstrap and the columns; no seed may
+be in two parts.
 """
 from __future__ import annotations
 

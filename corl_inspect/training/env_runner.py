@@ -48,11 +48,6 @@ class EnvRunner(SingleAgentEnvRunner):
             self._observes_steps_cached = observes_steps(self._callbacks, self.config.callbacks_on_episode_step)
         return self._observes_steps_cached
 
-    def _make_on_episode_callback(self, which, idx, episodes):
-        if which == "on_episode_step" and not self._observes_steps():
-            return
-        super()._make_on_episode_callback(which, idx, episodes)
-
     def _sample(self, *, num_timesteps: Optional[int] = None, num_episodes: Optional[int] = None, explore: bool,
                 random_actions: bool = False, force_reset: bool = False) -> List[SingleAgentEpisode]:
         ts = 0
