@@ -282,17 +282,19 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     process = subprocess.Popen([*command, "--timesteps", "7200", "--resume"], cwd=ROOT, env=env, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        deadline, killed = time.time() + 240, None
-        while time.time() < deadline and process.poll() is None:
-            rows = len(read_csv(seed_dir / "progress.csv")) if seed_dir.is_dir() else 0
-            # between two checkpoints, with work to redo and iterations left after it (30 in all)
-            if 8 <= rows <= 23 and rows % 3 == 2:
+        started, killed, rows = time.time(), None, 0
+        while time.time() < started + 600 and process.poll() is None:
+            rows = len(read_csv(seed_dir / "progress.csv")) if (seed_dir / "progress.csv").is_file() else 0
+            # between two checkpoints (every 3rd iteration), with one or two iterations to redo and
+            # iterations left after it (30 in all); a slow machine may step past one window, not all
+            if 7 <= rows <= 26 and rows % 3 != 0:
                 killed = _trial_pid(seed_dir, after_iteration=4)  # this session's trial
                 if killed is not None and killed != process.pid:
                     os.kill(killed, signal.SIGKILL)
                     break
             time.sleep(0.02)
-        assert killed, "the trial's process was not found"
+        assert killed, (f"the trial's process was not found: {rows} rows after {time.time() - started:.0f} s, "
+                        f"exit code {process.poll()}\n" + (tmp_path / "train.log").read_text()[-3000:])
         process.wait(timeout=300)
     finally:
         if process.poll() is None:
