@@ -1,7 +1,7 @@
 """End-to-end PPO training speed (sampling + learning), RLlib against a minimal loop doing the same work.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.train_throughput [--iterations-paper 8] [--iterations-tuned 4]
-        [--variants lean rllib_runner rllib]
+        [--variants lean rllib_runner rllib] [--interleaved --rounds 12]
 
 Two settings of the binary experiment: the paper's (1 env, batch 1500, minibatch 1500, 30 epochs)
 and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For each: env-steps/s
@@ -9,7 +9,10 @@ of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread)
 `benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
 and the ratio; RLlib once per `--variants` choice: `lean` (our sampling connectors and env
 runner), `rllib_runner` (our connectors, RLlib's SingleAgentEnvRunner), `rllib` (RLlib's default
-connector pipelines and env runner); all three train bit-identically. Where Stable-Baselines3 is installed (the `bench` extra), its PPO
+connector pipelines and env runner); all three train bit-identically. `--interleaved` builds
+every variant's algorithm in one process and alternates their `train()` calls round by round, so
+that the machine's drift falls on all alike; it prints each variant's rate and the median over
+rounds of its rate over the first variant's in the same round (no minimal loop, no SB3). Where Stable-Baselines3 is installed (the `bench` extra), its PPO
 on the same work is a second yardstick (`benchmarks/sb3_ppo.py`; `--no-sb3` leaves it out). Time
 is measured from the first iteration's end, so set-up is left out.
 """
@@ -63,11 +66,44 @@ def rllib_rate(experiment, iterations: int) -> float:
         algo.stop()
 
 
+def interleaved(s: dict, variants: list[str], rounds: int) -> None:
+    """Each variant's algorithm built side by side; round r calls `train()` on each in turn (the
+    order rotated every round) and times it; ratios are taken within a round."""
+    import statistics
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    algos = {v: ExperimentPPO(config=ppo_config(experiment_for(s, v), seed=0)) for v in variants}
+    try:
+        steps = {v: a.train()["env_steps_total"] for v, a in algos.items()}  # warm-up
+        rates: dict[str, list[float]] = {v: [] for v in variants}
+        for r in range(rounds):
+            order = variants[r % len(variants):] + variants[:r % len(variants)]
+            for v in order:
+                start = time.perf_counter()
+                total = algos[v].train()["env_steps_total"]
+                rates[v].append((total - steps[v]) / (time.perf_counter() - start))
+                steps[v] = total
+        first = variants[0]
+        for v in variants:
+            ratio = statistics.median(a / b for a, b in zip(rates[v], rates[first]))
+            print(f"{v:<12} median {statistics.median(rates[v]):>8,.0f} env-steps/s over {rounds} rounds, "
+                  f"min {min(rates[v]):,.0f}, max {max(rates[v]):,.0f}; median ratio to {first}: {ratio:.3f}",
+                  flush=True)
+    finally:
+        for a in algos.values():
+            a.stop()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations-paper", type=int, default=8)
     parser.add_argument("--iterations-tuned", type=int, default=4)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--interleaved", action="store_true",
+                        help="alternate the variants' iterations in one process (ratios within a round)")
+    parser.add_argument("--rounds", type=int, default=12, help="rounds of --interleaved")
     parser.add_argument("--no-sb3", action="store_true", help="leave out the Stable-Baselines3 yardstick")
     args = parser.parse_args()
     import ray
@@ -80,6 +116,12 @@ def main() -> None:
     _init_ray(None, quiet=True)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"torch {torch.__version__}, ray {ray.__version__}")
+    if args.interleaved:
+        for name, s in SETTINGS.items():
+            print(f"{name}: {s}", flush=True)
+            interleaved(s, args.variants, args.rounds)
+        ray.shutdown()
+        return
     print(f"{'setting':<8} {'sampling':<12} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
     for name, s in SETTINGS.items():
         iterations = args.iterations_paper if name == "paper" else args.iterations_tuned
