@@ -108,6 +108,21 @@ safety-row-a: install
 safety-row-a-%: install
 	$(call row_a,$*)
 
+# Issue 10, row (b): the filter in the loop during training (10 seeds x 2 M env steps, into
+# runs/row_b, going on from its checkpoints if a run is there, so a study stopped by the end of a
+# session carries on), evaluated as trained into results/safety/<experiment> and with the filter
+# switched off into results/safety/<experiment>_without_rta (100 episodes per seed each). About
+# 2 hours of both cores per model here: `make safety-row-b-tuned_binary_rta`,
+# `make safety-row-b-tuned_blinn_phong_rta`.
+define row_b
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs/row_b \
+	  $$([ -d runs/row_b/$(1) ] && echo --resume) $(TRAIN_ARGS)
+	$(call evaluated_into,runs/row_b/$(1),$(1),)
+	$(call evaluated_into,runs/row_b/$(1),$(1)_without_rta,--set env.filters.rta.enabled=false)
+endef
+safety-row-b-%: install
+	$(call row_b,$*)
+
 # Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
 # tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25
 # minutes on 2 cores), evaluates them both ways and pools all ten into
