@@ -138,6 +138,11 @@ class Registry:
                 classes[key] = plugin
         return cls(MappingProxyType(classes))
 
+    def __reduce__(self):
+        # pickled as its plain map (a mappingproxy does not pickle), the classes by reference: an
+        # env in a checkpoint's sampling state holds its experiment, and so this
+        return (_registry_of, (dict(self.classes),))
+
     def names(self, kind: str) -> list[str]:
         return sorted(name for k, name in self.classes if k == kind)
 
@@ -152,3 +157,8 @@ class Registry:
             raise ExperimentError(
                 f"unknown {kind} plugin{hint}", key=key, given=name, allowed=", ".join(known) or "none registered"
             ) from None
+
+
+def _registry_of(classes: dict[tuple[str, str], type[Plugin]]) -> Registry:
+    """A `Registry` again from its pickled map."""
+    return Registry(MappingProxyType(classes))

@@ -43,6 +43,7 @@ PROGRESS_FILE = "progress.csv"
 TRAIN_LOG = "train.log"  # in the run folder: every iteration's line and the events, all sessions
 TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
 CHECKPOINT_MARK_FILE = "complete.json"  # inside each checkpoint, once it is whole on disk: iteration, env steps
+SAMPLING_STATE_FILE = "sampling_state.pkl"  # inside each checkpoint: what a bit-for-bit resume needs (sampling_state)
 MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
 MODULE_FILES = ("metadata.json", "class_and_ctor_args.pkl", "module_state.pkl")  # what loading the policy reads
 RLLIB_CHECKPOINT_FILE = "rllib_checkpoint.json"  # RLlib's mark of a checkpoint folder

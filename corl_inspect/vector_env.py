@@ -54,6 +54,19 @@ class ExperimentVectorEnv(gym.vector.VectorEnv):
         `mask` are new."""
         return self.pipeline.restart(np.asarray(mask, dtype=bool), self._rng)
 
+    def state(self) -> dict[str, Any]:
+        """Where the copies are: the pipeline (simulator, plugins, episodes under way) and the
+        random streams of starts and of the action space, for pickling (a checkpoint's sampling
+        state, `corl_inspect.training.sampling_state`)."""
+        return {"num_envs": self.num_envs, "pipeline": self.pipeline, "rng": self._rng,
+                "action_space": self.action_space}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from `state()` of an env of the same experiment and number of copies."""
+        if state["num_envs"] != self.num_envs:
+            raise ValueError(f"a state of {state['num_envs']} copies cannot restore an env of {self.num_envs}")
+        self.pipeline, self._rng, self.action_space = state["pipeline"], state["rng"], state["action_space"]
+
     def set_parameter(self, path: str, value: Any) -> None:
         self.pipeline.set_parameter(path, value)
 

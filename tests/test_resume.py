@@ -112,6 +112,39 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
     assert int(read_csv(folder / "seed_4" / "progress.csv")[-1]["env_steps"]) >= 960
 
 
+WALL_COLUMNS = ("wall_s", "env_steps_per_s", "node")  # when and where, not what was trained
+
+
+def test_a_resumed_seed_goes_on_bit_for_bit(ray_session, smoke_run, tmp_path):
+    """Seeds 0-1 trained to 480 env steps and resumed to 960 give every progress value and the
+    weights of the same seeds trained to 960 without a stop: the checkpoint's sampling state
+    (copies mid-episode, episodes under way, the random streams) and PPO's KL coefficient carry
+    the run on. A checkpoint without the sampling state (an older run) still resumes, and the
+    plan says that it is not bit for bit."""
+    from corl_inspect.training.sweep import train
+
+    folder = _copy(smoke_run, tmp_path / "resumed")
+    experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=960"])
+    train(experiment, tmp_path / "resumed", resume=True, printer=lambda line: None)
+    train(experiment, tmp_path / "straight", printer=lambda line: None)
+    for s in (0, 1):
+        resumed, straight = (read_csv(f / f"seed_{s}" / "progress.csv") for f in (folder, tmp_path / "straight" / "smoke"))
+        assert len(resumed) == len(straight) == 4
+        for r, t in zip(resumed, straight):
+            assert {k: v for k, v in r.items() if k not in WALL_COLUMNS} == \
+                   {k: v for k, v in t.items() if k not in WALL_COLUMNS}, f"seed {s} iteration {r['iteration']}"
+        weights = [(f / f"seed_{s}").glob("checkpoint_*/learner_group/learner/rl_module/default_policy/module_state.pkl")
+                   for f in (folder, tmp_path / "straight" / "smoke")]
+        newest = [max(w, key=lambda p: checkpoint_index(p.parents[4])) for w in weights]
+        assert newest[0].read_bytes() == newest[1].read_bytes()
+    old = _copy(smoke_run, tmp_path / "old")
+    for state in old.glob("seed_*/checkpoint_*/sampling_state.pkl"):
+        state.unlink()
+    starts = plan_resume(experiment, old)
+    assert "not bit for bit: the checkpoint holds no sampling state" in starts[0].line(960)
+    assert "not bit for bit" not in plan_resume(experiment, folder)[0].line(1920)
+
+
 # --- kills at several moments, each compared with the checkpoints on disk ---------------------
 
 def _group_alive(pgid: int) -> list[int]:

@@ -2,7 +2,8 @@
 
 The curricula run as an RLlib callback (`curriculum_callback.CurriculumCallback`); this class
 adds what callbacks cannot: the callback's state in every checkpoint (`run_folder`'s trainer
-state file) and its restoration, the env-step count and speed of each iteration, and the in-training evaluation of
+state file) and its restoration, the sampling state that lets a resumed seed go on bit for bit
+(`sampling_state`), the env-step count and speed of each iteration, and the in-training evaluation of
 the deterministic policy on fixed, seeded starts, and the schedule of `algorithm.max_log_std`
 (the cap on the policy's noise, set on the learner's and every env runner's module before each
 iteration samples).
@@ -22,7 +23,7 @@ from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import deterministic_policy
 from corl_inspect.rollout import first_episodes
 from corl_inspect.run_folder import checkpoint_index, read_trainer_state, write_trainer_state
-from corl_inspect.training import rllib_env
+from corl_inspect.training import rllib_env, sampling_state
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 
 
@@ -125,7 +126,8 @@ class ExperimentPPO(PPO):
         super().save_checkpoint(checkpoint_dir)
         write_trainer_state(checkpoint_dir, {**self.curriculum.state(), "steps_before": self._steps_before,
                                              "iteration": self.iteration, "time_total_s": self._time_total,
-                                             "reached_bar": self._reached_bar})
+                                             "reached_bar": self._reached_bar, "kl_coeffs": self.kl_coeffs()})
+        sampling_state.save(self, checkpoint_dir)  # the copies mid-episode and the random streams
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:
         super().load_checkpoint(checkpoint_dir)
@@ -134,8 +136,27 @@ class ExperimentPPO(PPO):
         if self._storage is not None and re.fullmatch(r"checkpoint_\d+", Path(checkpoint_dir).name):
             self._storage.current_checkpoint_index = max(self._storage.current_checkpoint_index,
                                                          checkpoint_index(Path(checkpoint_dir)))
+        sampling_state.load(self, checkpoint_dir)  # before the curricula push to its envs
         state = read_trainer_state(checkpoint_dir)
         if state:
             self._steps_before = int(state.get("steps_before", 0))
             self._reached_bar = bool(state.get("reached_bar", False))
             self.curriculum.restore(self, state)
+            if "kl_coeffs" in state:
+                self.set_kl_coeffs(state["kl_coeffs"])
+
+    def kl_coeffs(self) -> dict[str, float]:
+        """PPO's adaptive KL coefficient per module, as the (first) learner holds it. RLlib's
+        learner state leaves it out, so without this a restored run starts it again from
+        `algorithm.kl_coeff`."""
+        results = self.learner_group.foreach_learner(
+            lambda learner: {str(m): float(v) for m, v in learner.curr_kl_coeffs_per_module.items()})
+        return next(iter(results)).get()
+
+    def set_kl_coeffs(self, coeffs: dict[str, float]) -> None:
+        """Put the coefficients of `kl_coeffs` back on every learner (float32 to float and back
+        is exact)."""
+        def put(learner):
+            for module_id, value in coeffs.items():
+                learner.curr_kl_coeffs_per_module[module_id].data.fill_(value)
+        self.learner_group.foreach_learner(put)

@@ -14,7 +14,7 @@ from typing import Any
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
-from corl_inspect.run_folder import RunFolder, SeedFolder, seed_dir_name
+from corl_inspect.run_folder import SAMPLING_STATE_FILE, RunFolder, SeedFolder, seed_dir_name
 from corl_inspect.yaml_loader import leaf_paths
 
 # what may change between the run folder's experiment and the resumed one
@@ -39,8 +39,11 @@ class SeedStart:
             return f"seed {self.seed}: new in this run folder: starts at iteration 1"
         if self.checkpoint is None:
             return f"seed {self.seed}: no complete checkpoint on disk: starts again at iteration 1"
+        exact = "" if (self.checkpoint / SAMPLING_STATE_FILE).is_file() else (
+            "; not bit for bit: the checkpoint holds no sampling state (older, or sampled by remote env runners), "
+            "so its copies start new episodes and its random streams begin again")
         return (f"seed {self.seed}: continues from {self.checkpoint.name} (iteration {self.iteration}, "
-                f"{self.env_steps:,} env steps) to {budget:,} env steps")
+                f"{self.env_steps:,} env steps) to {budget:,} env steps{exact}")
 
 
 def trained_settings(experiment: Experiment) -> dict[str, Any]:
