@@ -7,7 +7,7 @@
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
     corl-inspect report RUN_DIR
     corl-inspect pool EVAL_DIR EVAL_DIR [...] --output DIR       evaluations of disjoint seeds as one summary
-    corl-inspect compare RUN_DIR [RUN_DIR ...] --output DIR [--reference FILE]
+    corl-inspect compare RUN_OR_EVAL_DIR [...] --output DIR [--reference FILE]
     corl-inspect export RUN_DIR [--checkpoint final|best|PATH]
 """
 from __future__ import annotations
@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     po.add_argument("--output", required=True, help="folder for the pooled episodes.csv, summary.md and summary.json")
     po.set_defaults(run=_pool)
     cp = sub.add_parser("compare", help="several runs side by side: one table, overlaid IQM training curves")
-    cp.add_argument("run_dirs", nargs="+", help="run folders, RUNS/<experiment>")
+    cp.add_argument("run_dirs", nargs="+", help="run folders, RUNS/<experiment>, or evaluation folders (pool --output)")
     cp.add_argument("--output", required=True, help="folder for compare.md and the figures")
     cp.add_argument("--reference", help="YAML file of published rows: NAME: {METRIC: [iqm, low, high], note: TEXT}")
     cp.set_defaults(run=_compare)

@@ -160,6 +160,43 @@ def test_compare_puts_runs_beside_reference_rows(evaluated, tmp_path):
     assert image.std() > 5
 
 
+def test_compare_takes_evaluation_folders_as_rows(evaluated, tmp_path):
+    """An evaluation folder (evaluate's or pool's output) is a row of its own beside a run folder,
+    without env steps; its metrics that the run lacks get columns; evaluation folders alone make
+    a table without curves; a summary from before its columns were written is refused by key."""
+    from corl_inspect.evaluation.compare import compare_runs
+
+    run, _ = evaluated
+    summary = json.loads((run / "eval" / "summary.json").read_text())
+    alone = tmp_path / "smoke_other_way"
+    shutil.copytree(run / "eval", alone)
+    changed = json.loads((alone / "summary.json").read_text())
+    changed["columns"].insert(0, {"name": "rta_interventions", "label": "rta: interventions", "scale": 1.0,
+                                  "term": False})
+    changed["metrics"]["rta_interventions"] = {"label": "rta: interventions", "iqm": 12.0, "ci95": [10.0, 14.0]}
+    (alone / "summary.json").write_text(json.dumps(changed))
+    text = compare_runs([run, alone], tmp_path / "out", reps=100, printer=lambda line: None).read_text()
+    rows = {line.split(" | ")[0].strip("| "): line.strip("|").split(" | ") for line in text.splitlines()
+            if line.startswith("| ")}
+    head = [c.strip() for c in rows["run"]]
+    dv, rta = head.index("delta-V [m/s]"), head.index("rta: interventions")
+    assert rta < head.index("total reward")  # a metric, before the return
+    m = summary["metrics"]["delta_v"]
+    cell = f"{m['iqm']:.4g} [{m['ci95'][0]:.4g}, {m['ci95'][1]:.4g}]"
+    assert rows["smoke"][dv].strip("*") == rows["smoke_other_way"][dv].strip("*") == cell  # a tie: both in bold
+    assert rows["smoke_other_way"][rta] == "12 [10, 14]" and rows["smoke"][rta].strip() == ""
+    assert rows["smoke_other_way"][head.index("seeds")] == "2" and rows["smoke_other_way"][-1].strip() == ""
+    assert (tmp_path / "out" / "eval_curves.png").is_file()  # the run folder's curves
+    only = compare_runs([alone], tmp_path / "only", printer=lambda line: None).read_text()
+    assert "12 [10, 14]" in only and not list((tmp_path / "only").glob("*.png"))
+    del changed["columns"]
+    (alone / "summary.json").write_text(json.dumps(changed))
+    with pytest.raises(ExperimentError) as err:
+        compare_runs([run, alone], tmp_path / "refused", printer=lambda line: None)
+    assert str(alone / "summary.json") in str(err.value) and "columns" in str(err.value)
+    assert not (tmp_path / "refused").exists()
+
+
 @pytest.mark.parametrize("text, key", [("paper: {delta_v: [18.08, 17.8]}\n", "paper.delta_v"),
                                        ("paper: {seeds: -1}\n", "paper.seeds"), ("[1, 2]\n", None),
                                        ("paper: {note: [a, b]}\n", "paper.note"), ("paper: 3\n", "paper")])

@@ -2,7 +2,10 @@
 
 One table (each run's final evaluation: IQM [95 % CI] per metric, outcome rates, seeds, env steps
 per seed) and one figure per curve source (each run's IQM over seeds and its 95 % band, one panel
-per metric), written as `compare.md` and `<source>_curves.png` in the output folder.
+per metric), written as `compare.md` and `<source>_curves.png` in the output folder. Besides run
+folders, an evaluation folder (what `evaluate --output` or `pool` wrote: a `summary.json` with its
+columns) gives a table row of its own, without curves or env steps: the same policies evaluated
+two ways (e.g. with and without a safety filter) side by side.
 
 A reference file (YAML) gives rows that were not run here, in the summaries' units, each with an
 optional note (printed under the table):
@@ -11,6 +14,7 @@ optional note (printed under the table):
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Callable
 
@@ -20,7 +24,7 @@ from corl_inspect.errors import ExperimentError
 from corl_inspect.grid import expand_runs
 from corl_inspect.evaluation.curves import Curve, curve, progress_of
 from corl_inspect.evaluation.plots import plot_compared
-from corl_inspect.run_folder import PROGRESS_SOURCES, RunFolder
+from corl_inspect.run_folder import PROGRESS_SOURCES, SUMMARY_JSON, RunFolder
 
 COUNTS = ("seeds", "env_steps")  # what a reference row may give besides its metrics and a note
 NOTE = "note"
@@ -64,13 +68,43 @@ def run_row(run_dir: Path) -> dict:
             "experiment": seeds[0].experiment(), "progress": progress}
 
 
+def is_evaluation_folder(folder: Path) -> bool:
+    """A folder holding an evaluation's summary.json and no seed folders (not a run folder)."""
+    return (Path(folder) / SUMMARY_JSON).is_file() and not any(Path(folder).glob("seed_*"))
+
+
+def evaluation_row(folder: Path) -> dict:
+    """What the table shows of an evaluation folder: its summary and seeds (no training curves)."""
+    path = Path(folder) / SUMMARY_JSON
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ExperimentError(f"cannot read the evaluation summary: {exc}", file=str(path)) from None
+    if not isinstance(summary, dict) or "columns" not in summary or "metrics" not in summary:
+        raise ExperimentError("an evaluation summary without its columns (written before 2026-12-17: evaluate "
+                              "again)", file=str(path), key="columns")
+    return {"name": Path(folder).name, "seeds": len(summary.get("seeds", [])), "steps": None, "summary": summary,
+            "experiment": None, "progress": {}}
+
+
+def summary_columns(summary: dict) -> tuple[list[str], dict[str, str]]:
+    """The columns a table shows from a summary alone, as `Experiment.reported_columns` orders
+    them (the metrics, then the return), and their labels."""
+    shown = [c for c in summary["columns"] if not c["term"] and c["name"] not in ("return", "length")]
+    names = [c["name"] for c in shown] + ["return"]
+    labels = {c["name"]: c["label"] for c in summary["columns"]}
+    return names, labels
+
+
 def _cell(values) -> str:
     iqm, low, high = values
     return f"{iqm:.4g} [{low:.4g}, {high:.4g}]"
 
 
-def _span(steps: list[int]) -> str:
-    """'N' when every seed ran N env steps, else 'LOW-HIGH'; '0' for none."""
+def _span(steps: list[int] | None) -> str:
+    """'N' when every seed ran N env steps, else 'LOW-HIGH'; '0' for none; '' where unknown."""
+    if steps is None:
+        return ""
     low, high = (min(steps), max(steps)) if steps else (0, 0)
     return f"{low:,}" if low == high else f"{low:,}-{high:,}"
 
@@ -105,31 +139,44 @@ def table(rows: list[dict], reference: dict[str, dict], names: list[str], labels
 
 def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None, reps: int = 1000,
                  printer: Callable[[str], None] = print) -> Path:
-    run_dirs = expand_runs([Path(d) for d in run_dirs])  # a grid: one row per variant
-    names_seen = [d.name for d in run_dirs]
+    folders: list[Path] = []
+    for d in map(Path, run_dirs):  # a grid: one row per variant; an evaluation folder: one row
+        folders += [d] if is_evaluation_folder(d) else expand_runs([d])
+    names_seen = [d.name for d in folders]
     if len(set(names_seen)) != len(names_seen):
         raise ExperimentError("two runs share a folder name; the table could not tell them apart",
                               given=names_seen)
     ref = read_reference(reference) if reference else {}
-    rows = [run_row(d) for d in run_dirs]
-    first = rows[0]["experiment"]
-    names = list(first.reported_columns)
-    measures = {n: first.measure(n) for n in names}
+    rows = [evaluation_row(d) if is_evaluation_folder(d) else run_row(d) for d in folders]
+    first = next((r["experiment"] for r in rows if r["experiment"] is not None), None)
+    if first is not None:
+        names = list(first.reported_columns)
+        measures = {n: first.measure(n) for n in names}
+        labels, better = {n: m.label for n, m in measures.items()}, {n: m.better for n, m in measures.items()}
+    else:  # evaluation folders only: the first one's columns, nothing ranked
+        names, labels = summary_columns(rows[0]["summary"])
+        measures, better = {}, {}
+    for r in rows:  # a metric only some runs have (a safety filter's interventions), before the return
+        if r["summary"] and "columns" in r["summary"]:
+            extra, extra_labels = summary_columns(r["summary"])
+            for n in extra:
+                if n not in names:
+                    names.insert(names.index("return") if "return" in names else len(names), n)
+                    labels.setdefault(n, extra_labels[n])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# Comparison: {', '.join(names_seen)}", "",
              "Final evaluation of each run (`corl-inspect evaluate`): IQM over seeds and episodes "
              "[95 % stratified-bootstrap CI]; outcome rates over all episodes.", "",
-             *table(rows, ref, names, {n: m.label for n, m in measures.items()},
-                    {n: m.better for n, m in measures.items()}),
+             *table(rows, ref, names, labels, better),
              "", "Bold: the best run in a column whose metric says which way is better (`metrics.<name>.better`)."]
     notes = [f"- {name}: {row[NOTE]}" for name, row in ref.items() if NOTE in row]
     if notes:
         lines += ["", *notes]
-    for source, title in PROGRESS_SOURCES.items():
+    for source, title in PROGRESS_SOURCES.items() if measures else ():
         panels: list[tuple[list[tuple[str, Curve]], str, float]] = []
-        for n in names:
-            runs = [(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows]
+        for n in (n for n in names if n in measures):
+            runs = [(r["name"], curve(r["progress"], f"{source}/{n}", reps=reps)) for r in rows if r["progress"]]
             panels.append((runs, measures[n].label, measures[n].scale))
         if any(len(c.steps) for runs, _, _ in panels for _, c in runs):
             path = plot_compared(panels, out / f"{source}_curves.png", title)
