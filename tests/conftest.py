@@ -10,6 +10,15 @@ BINARY = EXPERIMENTS / "inspection_binary.yaml"
 BLINN_PHONG = EXPERIMENTS / "inspection_blinn_phong.yaml"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def sb3_logs_in_the_tests_tmp(tmp_path_factory):
+    """Stable-Baselines3 makes a folder in the system's /tmp (SB3-<date>) for every model unless
+    SB3_LOGDIR names one: the tests' own temporary folder, so a test run leaves nothing behind."""
+    import os
+
+    os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
+
+
 @pytest.fixture(scope="session")
 def binary():
     return load_experiment(BINARY)
