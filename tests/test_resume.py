@@ -198,7 +198,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     """One run, killed with SIGKILL four times (before its first checkpoint, just after one,
     between two, late), each time resumed: each resume says where it starts, that is the newest
     complete checkpoint on disk at the kill, and the finished run has one row per iteration
-    with the curriculum and env steps unbroken."""
+    with the curriculum and env steps unbroken, every value as the same run never killed gives."""
     out = tmp_path / "runs"
     command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
                "--timesteps", "4800", "--set", "training.checkpoint_every=3"]
@@ -240,9 +240,17 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
     assert expected in final.stdout
-    _assert_one_run(seed_dir, 4800)
+    progress = _assert_one_run(seed_dir, 4800)
     names = [c.name for c in seed_dir.glob("checkpoint_*")]
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
+    never_killed = tmp_path / "never_killed"
+    done = subprocess.run([*command[:command.index("--output") + 1], str(never_killed),
+                           *command[command.index("--output") + 2:]], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    straight = read_csv(never_killed / "smoke" / "seed_0" / "progress.csv")
+    assert [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in progress] == \
+           [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in straight]  # bit for bit
 
 
 def test_ctrl_c_stops_the_sweep_cleanly_and_resume_finishes_it(tmp_path):
