@@ -35,9 +35,20 @@ class Agent(nn.Module):
 
 
 def run(experiment, num_envs: int, batch: int, minibatch: int, epochs: int, iterations: int, seed: int = 0,
-        lr: float = 5e-5, gamma: float = 0.99, lam: float = 0.95, clip: float = 0.3, vf_clip: float = 10.0,
-        kl_coeff: float = 0.2) -> float:
+        **settings) -> float:
     """Env-steps per second over `iterations` PPO iterations (sampling and learning)."""
+    loop = iterate(experiment, num_envs, batch, minibatch, epochs, seed, **settings)
+    start, sampled = time.perf_counter(), 0
+    for _ in range(iterations):
+        sampled += next(loop)
+    return sampled / (time.perf_counter() - start)
+
+
+def iterate(experiment, num_envs: int, batch: int, minibatch: int, epochs: int, seed: int = 0,
+            lr: float = 5e-5, gamma: float = 0.99, lam: float = 0.95, clip: float = 0.3, vf_clip: float = 10.0,
+            kl_coeff: float = 0.2):
+    """The PPO loop as a generator: each `next()` runs one iteration (sampling and learning) and
+    gives the env steps it sampled (the set-up runs at the first `next()`)."""
     torch.manual_seed(seed)
     env = make_env(experiment, num_envs=num_envs, seed=seed)
     obs_dim, act_dim = env.single_observation_space.shape[0], env.single_action_space.shape[0]
@@ -46,8 +57,7 @@ def run(experiment, num_envs: int, batch: int, minibatch: int, epochs: int, iter
     steps = batch // num_envs
     obs, _ = env.reset(seed=seed)
     restarted = np.zeros(num_envs, dtype=bool)  # this step is an autoreset, not a transition
-    start, sampled = time.perf_counter(), 0
-    for _ in range(iterations):
+    while True:
         buf_obs = torch.zeros(steps, num_envs, obs_dim)
         buf_act = torch.zeros(steps, num_envs, act_dim)
         buf_logp, buf_val, buf_rew, buf_done, buf_valid = (torch.zeros(steps, num_envs) for _ in range(5))
@@ -73,7 +83,6 @@ def run(experiment, num_envs: int, batch: int, minibatch: int, epochs: int, iter
                 last = delta + gamma * lam * nonterminal * last
                 adv[t] = last
             ret = adv + buf_val
-        sampled += steps * num_envs
         flat = lambda x: x.reshape(steps * num_envs, *x.shape[2:])  # noqa: E731
         b_obs, b_act, b_logp, b_adv, b_ret, b_val = map(flat, (buf_obs, buf_act, buf_logp, adv, ret, buf_val))
         keep = flat(buf_valid) > 0
@@ -97,4 +106,4 @@ def run(experiment, num_envs: int, batch: int, minibatch: int, epochs: int, iter
                 optimiser.zero_grad()
                 loss.backward()
                 optimiser.step()
-    return sampled / (time.perf_counter() - start)
+        yield steps * num_envs

@@ -11,8 +11,9 @@ and the ratio; RLlib once per `--variants` choice: `lean` (our sampling connecto
 runner), `rllib_runner` (our connectors, RLlib's SingleAgentEnvRunner), `rllib` (RLlib's default
 connector pipelines and env runner); all three train bit-identically. `--interleaved` builds
 every variant's algorithm in one process and alternates their `train()` calls round by round, so
-that the machine's drift falls on all alike; it prints each variant's rate and the median over
-rounds of its rate over the first variant's in the same round (no minimal loop, no SB3). Where Stable-Baselines3 is installed (the `bench` extra), its PPO
+that the machine's drift falls on all alike, with the minimal loop as the first of them
+(`--no-minimal` leaves it out); it prints each one's rate and the median over rounds of its rate
+over the first one's in the same round (no SB3). Where Stable-Baselines3 is installed (the `bench` extra), its PPO
 on the same work is a second yardstick (`benchmarks/sb3_ppo.py`; `--no-sb3` leaves it out). Time
 is measured from the first iteration's end, so set-up is left out.
 """
@@ -66,30 +67,44 @@ def rllib_rate(experiment, iterations: int) -> float:
         algo.stop()
 
 
-def interleaved(s: dict, variants: list[str], rounds: int) -> None:
-    """Each variant's algorithm built side by side; round r calls `train()` on each in turn (the
-    order rotated every round) and times it; ratios are taken within a round."""
+def interleaved(s: dict, variants: list[str], rounds: int, minimal: bool = True) -> None:
+    """Each variant's algorithm (and the minimal loop, first) built side by side; round r runs one
+    iteration of each in turn (the order rotated every round) and times it; each ratio is taken
+    within a round, to the first in the list (the minimal loop where it runs)."""
     import statistics
 
+    from benchmarks.minimal_ppo import iterate
     from corl_inspect.training.algorithm import ExperimentPPO
     from corl_inspect.training.ppo_config import ppo_config
 
     algos = {v: ExperimentPPO(config=ppo_config(experiment_for(s, v), seed=0)) for v in variants}
     try:
-        steps = {v: a.train()["env_steps_total"] for v, a in algos.items()}  # warm-up
-        rates: dict[str, list[float]] = {v: [] for v in variants}
+        steppers = {}
+        if minimal:
+            loop = iterate(experiment_for(s), s["num_envs"], s["batch"], s["minibatch"], s["epochs"])
+            steppers["minimal"] = lambda: next(loop)
+        for v, algo in algos.items():
+            seen = [0]
+
+            def step(algo=algo, seen=seen) -> int:
+                total = algo.train()["env_steps_total"]
+                steps, seen[0] = total - seen[0], total
+                return steps
+            steppers[v] = step
+        for step in steppers.values():
+            step()  # warm-up: build, first sampling
+        names = list(steppers)
+        rates: dict[str, list[float]] = {n: [] for n in names}
         for r in range(rounds):
-            order = variants[r % len(variants):] + variants[:r % len(variants)]
-            for v in order:
+            for n in names[r % len(names):] + names[:r % len(names)]:
                 start = time.perf_counter()
-                total = algos[v].train()["env_steps_total"]
-                rates[v].append((total - steps[v]) / (time.perf_counter() - start))
-                steps[v] = total
-        first = variants[0]
-        for v in variants:
-            ratio = statistics.median(a / b for a, b in zip(rates[v], rates[first]))
-            print(f"{v:<12} median {statistics.median(rates[v]):>8,.0f} env-steps/s over {rounds} rounds, "
-                  f"min {min(rates[v]):,.0f}, max {max(rates[v]):,.0f}; median ratio to {first}: {ratio:.3f}",
+                steps = steppers[n]()
+                rates[n].append(steps / (time.perf_counter() - start))
+        first = names[0]
+        for n in names:
+            ratio = statistics.median(a / b for a, b in zip(rates[n], rates[first]))
+            print(f"{n:<12} median {statistics.median(rates[n]):>8,.0f} env-steps/s over {rounds} rounds, "
+                  f"min {min(rates[n]):,.0f}, max {max(rates[n]):,.0f}; median ratio to {first}: {ratio:.3f}",
                   flush=True)
     finally:
         for a in algos.values():
@@ -104,6 +119,7 @@ def main() -> None:
     parser.add_argument("--interleaved", action="store_true",
                         help="alternate the variants' iterations in one process (ratios within a round)")
     parser.add_argument("--rounds", type=int, default=12, help="rounds of --interleaved")
+    parser.add_argument("--no-minimal", action="store_true", help="--interleaved without the minimal loop")
     parser.add_argument("--no-sb3", action="store_true", help="leave out the Stable-Baselines3 yardstick")
     args = parser.parse_args()
     import ray
@@ -119,7 +135,7 @@ def main() -> None:
     if args.interleaved:
         for name, s in SETTINGS.items():
             print(f"{name}: {s}", flush=True)
-            interleaved(s, args.variants, args.rounds)
+            interleaved(s, args.variants, args.rounds, minimal=not args.no_minimal)
         ray.shutdown()
         return
     print(f"{'setting':<8} {'sampling':<12} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")

@@ -55,3 +55,16 @@ def test_the_sb3_yardstick_runs_on_both_wrappers():
     experiment = load_experiment(ROOT / "experiments/smoke.yaml")
     for wrapper in ("gymnasium.make", "SB3VecEnv"):
         assert run(experiment, num_envs=2, batch=64, minibatch=32, epochs=1, iterations=1, wrapper=wrapper) > 0
+
+
+def test_the_minimal_ppo_yardstick_runs_by_iterations():
+    """The minimal loop as `train_throughput --interleaved` drives it: one iteration per `next()`,
+    each giving the env steps it sampled; `run` times whole iterations of the same loop."""
+    from benchmarks.minimal_ppo import iterate, run
+    from corl_inspect import load_experiment
+    from tests.conftest import EXPERIMENTS
+
+    experiment = load_experiment(EXPERIMENTS / "smoke.yaml")
+    loop = iterate(experiment, num_envs=2, batch=64, minibatch=32, epochs=1)
+    assert [next(loop) for _ in range(3)] == [64, 64, 64]
+    assert run(experiment, num_envs=2, batch=64, minibatch=32, epochs=1, iterations=2) > 0
