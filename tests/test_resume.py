@@ -15,11 +15,13 @@ import pytest
 
 from corl_inspect import load_experiment
 from corl_inspect.errors import ExperimentError
-from corl_inspect.run_folder import CHECKPOINT_MARK_FILE, RunFolder, checkpoint_index, read_checkpoint_mark, read_csv
+from corl_inspect.run_folder import (CHECKPOINT_MARK_FILE, MODULE_PATH, RunFolder, checkpoint_index,
+                                     read_checkpoint_mark, read_csv)
 from corl_inspect.training.resume import differing_keys, plan_resume
 from tests.conftest import EXPERIMENTS, ROOT
 
 SMOKE = EXPERIMENTS / "smoke.yaml"
+WALL_COLUMNS = ("wall_s", "env_steps_per_s", "node")  # when and where, not what was trained
 
 
 def _copy(smoke_run, tmp_path) -> Path:
@@ -68,7 +70,8 @@ def test_checkpoints_deleted_start_again_and_say_so(smoke_run, tmp_path):
 def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_run, tmp_path):
     """Two finished seeds at 480 env steps, resumed to 960 with a third seed: seeds 0 and 1 go on
     from their final checkpoints (iterations 3 and 4 follow 1 and 2, env steps and curriculum
-    without a break), seed 2 trains from the start, and each seed folder records the session."""
+    without a break, every value and the weights as the same seeds trained to 960 without a stop
+    give), seed 2 trains from the start, and each seed folder records the session."""
     from corl_inspect.training.sweep import train
 
     folder = _copy(smoke_run, tmp_path)
@@ -92,6 +95,18 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
         assert [checkpoint_index(c) for c in final] == [2, 3]  # numbering goes on; none written twice
         assert len(RunFolder(folder).seeds()[s].restarts()) == 1
     assert "seed 2: new in this run folder: starts at iteration 1" in said
+    # bit for bit: every progress value and the weights of the same seeds trained to 960 without a stop
+    # (the checkpoint's sampling state and PPO's KL coefficient carry the run on)
+    train(load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=960"]), tmp_path / "straight",
+          printer=lambda line: None)
+    for s in (0, 1):
+        runs = (folder, tmp_path / "straight" / "smoke")
+        resumed, straight = (read_csv(f / f"seed_{s}" / "progress.csv") for f in runs)
+        assert [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in resumed] == \
+               [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in straight], f"seed {s}"
+        newest = [max(RunFolder(f).seeds()[s].checkpoints(), key=checkpoint_index) for f in runs]
+        assert (newest[0] / MODULE_PATH / "module_state.pkl").read_bytes() == \
+               (newest[1] / MODULE_PATH / "module_state.pkl").read_bytes()
     assert [int(r["iteration"]) for r in read_csv(folder / "seed_2" / "progress.csv")] == [1, 2, 3, 4]
     # asked again for the same budget: nothing to do, said without starting anything
     lines.clear()
@@ -112,37 +127,17 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
     assert int(read_csv(folder / "seed_4" / "progress.csv")[-1]["env_steps"]) >= 960
 
 
-WALL_COLUMNS = ("wall_s", "env_steps_per_s", "node")  # when and where, not what was trained
-
-
-def test_a_resumed_seed_goes_on_bit_for_bit(ray_session, smoke_run, tmp_path):
-    """Seeds 0-1 trained to 480 env steps and resumed to 960 give every progress value and the
-    weights of the same seeds trained to 960 without a stop: the checkpoint's sampling state
-    (copies mid-episode, episodes under way, the random streams) and PPO's KL coefficient carry
-    the run on. A checkpoint without the sampling state (an older run) still resumes, and the
-    plan says that it is not bit for bit."""
-    from corl_inspect.training.sweep import train
-
-    folder = _copy(smoke_run, tmp_path / "resumed")
+def test_a_checkpoint_without_sampling_state_resumes_and_says_not_bit_for_bit(smoke_run, tmp_path):
+    """An older checkpoint (no sampling_state.pkl) still resumes from its weights, and the plan
+    says it is not bit for bit; one with it says nothing of the kind."""
     experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=960"])
-    train(experiment, tmp_path / "resumed", resume=True, printer=lambda line: None)
-    train(experiment, tmp_path / "straight", printer=lambda line: None)
-    for s in (0, 1):
-        resumed, straight = (read_csv(f / f"seed_{s}" / "progress.csv") for f in (folder, tmp_path / "straight" / "smoke"))
-        assert len(resumed) == len(straight) == 4
-        for r, t in zip(resumed, straight):
-            assert {k: v for k, v in r.items() if k not in WALL_COLUMNS} == \
-                   {k: v for k, v in t.items() if k not in WALL_COLUMNS}, f"seed {s} iteration {r['iteration']}"
-        weights = [(f / f"seed_{s}").glob("checkpoint_*/learner_group/learner/rl_module/default_policy/module_state.pkl")
-                   for f in (folder, tmp_path / "straight" / "smoke")]
-        newest = [max(w, key=lambda p: checkpoint_index(p.parents[4])) for w in weights]
-        assert newest[0].read_bytes() == newest[1].read_bytes()
     old = _copy(smoke_run, tmp_path / "old")
     for state in old.glob("seed_*/checkpoint_*/sampling_state.pkl"):
         state.unlink()
     starts = plan_resume(experiment, old)
+    assert starts[0].checkpoint is not None
     assert "not bit for bit: the checkpoint holds no sampling state" in starts[0].line(960)
-    assert "not bit for bit" not in plan_resume(experiment, folder)[0].line(1920)
+    assert "not bit for bit" not in plan_resume(experiment, smoke_run[0])[0].line(960)
 
 
 # --- kills at several moments, each compared with the checkpoints on disk ---------------------
