@@ -1,0 +1,72 @@
+"""The live view of a sweep and `corl-inspect status`: the table from the run folder, a seed's
+state (finished, stopped, FAILED), and the redraw in place on a terminal."""
+import os
+import shutil
+import time
+from pathlib import Path
+
+from corl_inspect import load_experiment
+from tests.conftest import EXPERIMENTS
+
+SMOKE = EXPERIMENTS / "smoke.yaml"
+
+
+def _copy(smoke_run, tmp_path) -> Path:
+    run_dir, _, _ = smoke_run
+    shutil.copytree(run_dir, tmp_path / "smoke")
+    return tmp_path / "smoke"
+
+
+def test_status_prints_the_table_from_the_run_folder(smoke_run, tmp_path, capsys):
+    from corl_inspect.cli import main
+
+    folder = _copy(smoke_run, tmp_path)
+    assert main(["status", str(folder)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].split()[:5] == ["seed", "env", "steps", "of", "budget"]
+    assert "eval inspected [%]" in lines[0] and "eval delta-V [m/s]" in lines[0]  # report.status
+    assert [line.split()[0] for line in lines[1:]] == ["0", "1"]
+    assert all(line.split()[-2:] == ["finished", "0"] for line in lines[1:])
+    # a seed interrupted long ago reads "stopped"; one whose last word is an error, "FAILED"
+    from corl_inspect.training.status import status_from_folder
+
+    progress = folder / "seed_1" / "progress.csv"
+    rows = progress.read_text().splitlines()
+    progress.write_text("\n".join(rows[:2]) + "\n")
+    old = time.time() - 3600
+    os.utime(progress, (old, old))
+    (folder / "seed_0" / "progress.csv").write_text("\n".join(rows[:2]) + "\n")
+    (folder / "seed_0" / "error.txt").write_text("boom")
+    _, statuses = status_from_folder(folder)
+    assert [s.status for s in statuses] == ["FAILED", "stopped"]
+
+
+class _Terminal:
+    def __init__(self):
+        self.text = ""
+
+    def write(self, text):
+        self.text += text
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return True
+
+
+def test_the_live_table_redraws_in_place_on_a_terminal():
+    from corl_inspect.training.status import LiveView
+
+    experiment = load_experiment(SMOKE, ["training.seeds=[0, 1]"])
+    terminal = _Terminal()
+    view = LiveView(experiment, [("", 0), ("", 1)], printer=print, stream=terminal, redraw_s=0.0)
+    view.result(("", 0), {"env_steps": 240, "env_steps_per_s": 120.0, "curriculum/delta_v_weight": 0.008,
+                    "eval/inspected_fraction": 0.5, "eval/delta_v": 3.0, "eval/return": 1.0})
+    first = terminal.text
+    assert "\x1b[" not in first and "pending" in first and "0:02" in first  # (480 - 240) / 120 s to go
+    view.result(("", 0), {"env_steps": 480, "env_steps_per_s": 120.0})
+    assert terminal.text[len(first):].startswith("\x1b[3F\x1b[J")  # up over the 3 lines drawn, cleared
+    plain = []
+    LiveView(experiment, [("", 0), ("", 1)], printer=plain.append, every_s=3600).result(("", 1), {"env_steps": 240})
+    assert plain and "\x1b[" not in "".join(plain)  # not a terminal: plain lines, at most every every_s
