@@ -54,11 +54,10 @@ def started_head(tmp_path: Path, auth_mode: str = "token"):
             raise AssertionError("the head node did not come up")
         yield f"127.0.0.1:{port}", env
     finally:
-        os.killpg(head.pid, signal.SIGTERM)
-        try:
-            head.wait(timeout=60)
-        except subprocess.TimeoutExpired:
-            os.killpg(head.pid, signal.SIGKILL)
+        # kill -9 of the head's own group: nothing of a test's head needs a clean shutdown, and
+        # SIGTERM's took Ray about 30 s per test
+        os.killpg(head.pid, signal.SIGKILL)
+        head.wait(timeout=60)
         _wait_group_gone(head.pid)
 
 
