@@ -87,7 +87,7 @@ def evaluation_row(folder: Path) -> dict:
             "experiment": None, "progress": {}}
 
 
-def summary_columns(summary: dict) -> tuple[list[str], dict[str, str]]:
+def shown_columns(summary: dict) -> tuple[list[str], dict[str, str]]:
     """The columns a table shows from a summary alone, as `Experiment.reported_columns` orders
     them (the metrics, then the return), and their labels."""
     shown = [c for c in summary["columns"] if not c["term"] and c["name"] not in ("return", "length")]
@@ -154,11 +154,11 @@ def compare_runs(run_dirs: list[Path], out: Path, reference: Path | None = None,
         measures = {n: first.measure(n) for n in names}
         labels, better = {n: m.label for n, m in measures.items()}, {n: m.better for n, m in measures.items()}
     else:  # evaluation folders only: the first one's columns, nothing ranked
-        names, labels = summary_columns(rows[0]["summary"])
+        names, labels = shown_columns(rows[0]["summary"])
         measures, better = {}, {}
     for r in rows:  # a metric only some runs have (a safety filter's interventions), before the return
         if r["summary"] and "columns" in r["summary"]:
-            extra, extra_labels = summary_columns(r["summary"])
+            extra, extra_labels = shown_columns(r["summary"])
             for n in extra:
                 if n not in names:
                     names.insert(names.index("return") if "return" in names else len(names), n)
