@@ -22,8 +22,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[test,sb3]"
 	touch $(STAMP)
 
+# two workers (pytest-xdist): most of a training test's time is Ray and trial start-up waiting on
+# one core, so two at once fill the second; tests that start Ray head nodes share one worker
+# (their xdist_group). `$(PY) -m pytest tests/x.py` alone runs in one process.
 test: install
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadgroup
 
 benchmark: install
 	taskset -c 0 $(PY) benchmarks/env_throughput.py

@@ -15,6 +15,9 @@ from corl_inspect.run_folder import read_csv
 from tests.conftest import EXPERIMENTS, ROOT
 
 RAY = Path(sys.executable).with_name("ray")
+# a head node listens on Ray's fixed ports beside the one it is given (its client server's, 10001):
+# with pytest-xdist, this file's tests run one after another on one worker
+pytestmark = pytest.mark.xdist_group("ray_head_nodes")
 
 
 def free_port() -> int:

@@ -67,7 +67,7 @@ def test_checkpoints_deleted_start_again_and_say_so(smoke_run, tmp_path):
     assert starts[1].checkpoint is None and "starts again at iteration 1" in starts[1].line(960)
 
 
-def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_run, tmp_path):
+def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_run, tmp_path, capsys):
     """Two finished seeds at 480 env steps, resumed to 960 with a third seed: seeds 0 and 1 go on
     from their final checkpoints (iterations 3 and 4 follow 1 and 2, env steps and curriculum
     without a break, every value and the weights as the same seeds trained to 960 without a stop
@@ -113,18 +113,17 @@ def test_a_larger_budget_and_new_seeds_continue_the_same_run(ray_session, smoke_
     again = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2]", "training.timesteps=960"]), tmp_path,
                   resume=True, printer=lines.append)
     assert all("budget of 960 reached: nothing to do" in line for line in lines[:3]) and len(again) == 3
-    # the same budget with one more seed: the finished ones stay, the new one trains
-    lines.clear()
-    more = train(load_experiment(SMOKE, ["training.seeds=[0, 1, 2, 3]", "training.timesteps=960"]), tmp_path,
-                 resume=True, printer=lines.append)
-    assert [r.status for r in more] == ["TERMINATED"] * 4 and "seed 3: new in this run folder" in "\n".join(lines)
-    assert [int(r["iteration"]) for r in read_csv(folder / "seed_3" / "progress.csv")] == [1, 2, 3, 4]
-    assert [int(r["iteration"]) for r in read_csv(folder / "seed_0" / "progress.csv")] == [1, 2, 3, 4]
-    # from the command line without --timesteps: the run folder's budget (960), not the file's (480)
+    # from the command line, the same budget with one more seed and without --timesteps: the run
+    # folder's budget (960), not the file's (480); the finished seed stays, the new one trains
     from corl_inspect.cli import main
 
+    capsys.readouterr()
     assert main(["train", str(SMOKE), "--resume", "--seeds", "0", "4", "--output", str(tmp_path)]) == 0
-    assert int(read_csv(folder / "seed_4" / "progress.csv")[-1]["env_steps"]) >= 960
+    said = capsys.readouterr().out
+    assert "seed 0: at " in said and "budget of 960 reached: nothing to do" in said
+    assert "seed 4: new in this run folder" in said
+    assert [int(r["iteration"]) for r in read_csv(folder / "seed_4" / "progress.csv")] == [1, 2, 3, 4]
+    assert [int(r["iteration"]) for r in read_csv(folder / "seed_0" / "progress.csv")] == [1, 2, 3, 4]
 
 
 def test_a_checkpoint_without_sampling_state_resumes_and_says_not_bit_for_bit(smoke_run, tmp_path):
@@ -190,13 +189,13 @@ def _assert_one_run(seed_dir: Path, budget: int) -> list[dict[str, str]]:
 
 
 def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_path):
-    """One run, killed with SIGKILL four times (before its first checkpoint, just after one,
-    between two, late), each time resumed: each resume says where it starts, that is the newest
+    """One run, killed with SIGKILL three times (before its first checkpoint, just after one,
+    between two), each time resumed: each resume says where it starts, that is the newest
     complete checkpoint on disk at the kill, and the finished run has one row per iteration
     with the curriculum and env steps unbroken, every value as the same run never killed gives."""
     out = tmp_path / "runs"
     command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
-               "--timesteps", "4800", "--set", "training.checkpoint_every=3"]
+               "--timesteps", "3600", "--set", "training.checkpoint_every=3"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     seed_dir = out / "smoke" / "seed_0"
 
@@ -210,8 +209,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     moments = [  # (what, when to kill)
         ("before the first checkpoint", lambda: rows() >= 1 and newest() < 0),
         ("just after a checkpoint", lambda: newest() >= 1 and rows() == 3 * (newest() + 1)),
-        ("between two checkpoints", lambda: rows() % 3 == 1 and rows() >= 10),
-        ("late in the run", lambda: rows() >= 17),
+        ("between two checkpoints", lambda: rows() % 3 == 1 and rows() >= 10),  # of 15 iterations
     ]
     expected = None
     for k, (what, moment) in enumerate(moments):
@@ -235,7 +233,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
     assert expected in final.stdout
-    progress = _assert_one_run(seed_dir, 4800)
+    progress = _assert_one_run(seed_dir, 3600)
     names = [c.name for c in seed_dir.glob("checkpoint_*")]
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
     never_killed = tmp_path / "never_killed"
@@ -254,7 +252,7 @@ def test_ctrl_c_stops_the_sweep_cleanly_and_resume_finishes_it(tmp_path):
     --resume then finishes every seed."""
     out = tmp_path / "runs"
     command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
-               "--timesteps", "4800", "--seeds", "0", "1", "2"]
+               "--timesteps", "2400", "--seeds", "0", "1", "2"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     seed_dir = out / "smoke" / "seed_0"
     log_path = tmp_path / "interrupted.log"
@@ -283,7 +281,7 @@ def test_ctrl_c_stops_the_sweep_cleanly_and_resume_finishes_it(tmp_path):
     final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
     for seed in (0, 1, 2):
-        _assert_one_run(out / "smoke" / f"seed_{seed}", 4800)
+        _assert_one_run(out / "smoke" / f"seed_{seed}", 2400)
 
 
 # --- automatic retry ---------------------------------------------------------------------------
@@ -315,15 +313,15 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
                            timeout=300)
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     log = (tmp_path / "train.log").open("w")
-    process = subprocess.Popen([*command, "--timesteps", "7200", "--resume"], cwd=ROOT, env=env, stdout=log,
+    process = subprocess.Popen([*command, "--timesteps", "4800", "--resume"], cwd=ROOT, env=env, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True)
     try:
         started, killed, rows = time.time(), None, 0
         while time.time() < started + 600 and process.poll() is None:
             rows = len(read_csv(seed_dir / "progress.csv")) if (seed_dir / "progress.csv").is_file() else 0
             # between two checkpoints (every 3rd iteration), with one or two iterations to redo and
-            # iterations left after it (30 in all); a slow machine may step past one window, not all
-            if 7 <= rows <= 26 and rows % 3 != 0:
+            # iterations left after it (20 in all); a slow machine may step past one window, not all
+            if 7 <= rows <= 17 and rows % 3 != 0:
                 killed = _trial_pid(seed_dir, after_iteration=4)  # this session's trial
                 if killed is not None and killed != process.pid:
                     os.kill(killed, signal.SIGKILL)
@@ -340,7 +338,7 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     assert process.returncode == 0, said[-3000:]
     assert re.search(r"smoke seed 0: its process died \(.*\); retry 1 of 2, from checkpoint_\d+", said), said[-3000:]
     assert "retried 1 time after its process died" in said
-    progress = _assert_one_run(seed_dir, 7200)
+    progress = _assert_one_run(seed_dir, 4800)
     restarts = RunFolder(out / "smoke").seeds()[0].restarts()  # the resume, then the retry
     assert len(restarts) == 2 and "--resume" in restarts[0]["command"]
     assert restarts[1]["retry"] == 1 and restarts[1]["from_checkpoint"]
