@@ -102,6 +102,25 @@ def write_csv(path: Path, rows: list[dict[str, Any]], columns: Iterable[str] | N
     return path
 
 
+def read_summary(path: Path, required: Iterable[str] = (), why: str = "") -> dict[str, Any]:
+    """An evaluation's summary.json: a JSON object holding every `required` key, else one
+    ExperimentError naming the file (and the first key it lacks, with `why` that key is needed)."""
+    try:
+        summary = json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ExperimentError(f"cannot read the evaluation summary: {exc.strerror}", file=str(path)) from None
+    except ValueError as exc:
+        raise ExperimentError(f"not JSON: {exc}", file=str(path)) from None
+    if not isinstance(summary, dict):
+        text = repr(summary)
+        raise ExperimentError("not an evaluation summary (a JSON object)", file=str(path),
+                              given=text if len(text) <= 80 else text[:77] + "...")
+    missing = [k for k in required if k not in summary]
+    if missing:
+        raise ExperimentError(f"lacks {', '.join(missing)}: {why}", file=str(path), key=missing[0])
+    return summary
+
+
 def read_csv(path: Path) -> list[dict[str, str]]:
     if not path.is_file():
         return []
@@ -392,5 +411,5 @@ class RunFolder:
     def summary(self) -> dict[str, Any] | None:
         """The final evaluation's summary.json, or None before `evaluate` ran."""
         path = self.path / EVAL_DIR / SUMMARY_JSON
-        return json.loads(path.read_text()) if path.is_file() else None
+        return read_summary(path) if path.is_file() else None
 

@@ -287,3 +287,22 @@ def test_pool_refuses_parts_that_do_not_belong_together(evaluated, tmp_path, cap
     assert main(["pool", str(zero), str(one), "--output", str(out)]) == 2
     assert "lacks columns" in capsys.readouterr().err
     assert not out.exists()  # refused before anything is written
+
+
+@pytest.mark.parametrize("text, said", [
+    ("{not json", "summary.json: not JSON"),
+    ("[1, 2]", "summary.json: not an evaluation summary (a JSON object) (given: '[1, 2]')"),
+    ('{"metrics": {}}', "summary.json: columns: lacks columns: written before evaluations named their columns"),
+])
+def test_a_broken_evaluation_summary_is_one_clear_error_in_compare_and_pool(tmp_path, capsys, text, said):
+    """compare and pool read an evaluation folder's summary.json alike: unreadable, not an object,
+    or without what they need, each is one error naming the file, and nothing is written."""
+    folder = tmp_path / "evaluated"
+    folder.mkdir()
+    (folder / "summary.json").write_text(text)
+    assert main(["compare", str(folder), "--output", str(tmp_path / "compare")]) == 2
+    err = capsys.readouterr().err
+    assert said in err and str(folder / "summary.json") in err and "Traceback" not in err
+    assert main(["pool", str(folder), str(folder), "--output", str(tmp_path / "pooled")]) == 2
+    assert "summary.json: " in capsys.readouterr().err
+    assert not (tmp_path / "compare").exists() and not (tmp_path / "pooled").exists()

@@ -24,7 +24,7 @@ from corl_inspect.errors import ExperimentError
 from corl_inspect.grid import expand_runs
 from corl_inspect.evaluation.curves import Curve, curve, progress_of
 from corl_inspect.evaluation.plots import plot_compared
-from corl_inspect.run_folder import PROGRESS_SOURCES, SUMMARY_JSON, RunFolder
+from corl_inspect.run_folder import PROGRESS_SOURCES, SUMMARY_JSON, RunFolder, read_summary
 
 COUNTS = ("seeds", "env_steps")  # what a reference row may give besides its metrics and a note
 NOTE = "note"
@@ -75,14 +75,8 @@ def is_evaluation_folder(folder: Path) -> bool:
 
 def evaluation_row(folder: Path) -> dict:
     """What the table shows of an evaluation folder: its summary and seeds (no training curves)."""
-    path = Path(folder) / SUMMARY_JSON
-    try:
-        summary = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ExperimentError(f"cannot read the evaluation summary: {exc}", file=str(path)) from None
-    if not isinstance(summary, dict) or "columns" not in summary or "metrics" not in summary:
-        raise ExperimentError("an evaluation summary without its columns (written before 2026-12-17: evaluate "
-                              "again)", file=str(path), key="columns")
+    summary = read_summary(Path(folder) / SUMMARY_JSON, ("columns", "metrics"),
+                           "written before evaluations named their columns (2026-12-17); evaluate again")
     return {"name": Path(folder).name, "seeds": len(summary.get("seeds", [])), "steps": None, "summary": summary,
             "experiment": None, "progress": {}}
 

@@ -18,7 +18,8 @@ from typing import Any, Callable, Sequence
 from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.evaluate import summarise_rows
 from corl_inspect.evaluation.summary import summary_markdown
-from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, read_csv, write_csv, write_text
+from corl_inspect.run_folder import (EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, read_csv, read_summary, write_csv,
+                                     write_text)
 
 SAME = ("experiment", "experiment_digest", "episodes_per_seed", "start_seed", "checkpoint", "bootstrap_reps",
         "columns")  # what every part's summary.json must give alike
@@ -88,16 +89,8 @@ def read_part(folder: Path) -> Part:
     if not path.is_file():
         raise ExperimentError(f"no {SUMMARY_JSON} here: not an evaluation (`corl-inspect evaluate` writes one into "
                               f"RUN/{EVAL_DIR}/)", file=str(folder))
-    try:
-        summary = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ExperimentError(f"not JSON: {exc}", file=str(path)) from None
-    if not isinstance(summary, dict):
-        raise ExperimentError("not an evaluation summary (a JSON object)", file=str(path), given=_short(summary))
-    missing = [k for k in (*SAME, "seeds", "outcome_rates", "overrides") if k not in summary]
-    if missing:
-        raise ExperimentError(f"lacks {', '.join(missing)}: written before evaluations could pool; evaluate the run "
-                              "again", file=str(path), key=missing[0])
+    summary = read_summary(path, (*SAME, "seeds", "outcome_rates", "overrides"),
+                           "written before evaluations could pool; evaluate the run again")
     text_rows = read_csv(folder / EPISODES_FILE)
     if not text_rows:
         raise ExperimentError("missing or empty: the evaluation's episodes are needed to pool it",
