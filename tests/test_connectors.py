@@ -181,3 +181,35 @@ def test_a_callback_that_listens_to_every_step_is_still_called(ray_session):
         algo.stop()
     sampled = result["env_runners"]["num_env_steps_sampled"]
     assert sampled > 0 and result["env_runners"]["steps_seen"] >= sampled  # (and once per copy at each restart)
+
+
+def test_our_learner_trains_as_rllibs_own(ray_session):
+    """Two iterations with our PPO learner (one fused NaN check, no off-policyness statistic) and
+    with RLlib's PPOTorchLearner (its per-tensor checks on): the same weights to the bit, and
+    the same learner statistics but the one ours skips."""
+    from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+
+    config = ppo_config(load_experiment(EXPERIMENTS / "smoke.yaml"), seed=0)
+    rllib = config.copy(copy_frozen=False).learners(learner_class=PPOTorchLearner).framework(
+        torch_skip_nan_gradients=False)
+    weights, stats = [], []
+    for chosen in (config, rllib):
+        algo = ExperimentPPO(config=chosen)
+        try:
+            for _ in range(2):
+                result = algo.train()
+            weights.append(algo.get_module().state_dict())
+            stats.append(result["learners"]["default_policy"])
+        finally:
+            algo.stop()
+    assert weights[0].keys() == weights[1].keys()
+    for name in weights[0]:
+        torch.testing.assert_close(weights[0][name], weights[1][name], rtol=0, atol=0)
+    skipped = "diff_num_grad_updates_vs_sampler_policy"
+    assert skipped in stats[1] and skipped not in stats[0]
+    assert {k: v for k, v in stats[1].items() if k != skipped}.keys() == stats[0].keys()
+    for key in ("policy_loss", "vf_loss", "mean_kl_loss", "curr_kl_coeff", "entropy"):
+        assert stats[0][key] == stats[1][key], key
