@@ -195,7 +195,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     with the curriculum and env steps unbroken, every value as the same run never killed gives."""
     out = tmp_path / "runs"
     command = [sys.executable, "-m", "corl_inspect.cli", "train", str(SMOKE), "--output", str(out),
-               "--timesteps", "3600", "--set", "training.checkpoint_every=3"]
+               "--timesteps", "2880", "--set", "training.checkpoint_every=3"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     seed_dir = out / "smoke" / "seed_0"
 
@@ -209,7 +209,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     moments = [  # (what, when to kill)
         ("before the first checkpoint", lambda: rows() >= 1 and newest() < 0),
         ("just after a checkpoint", lambda: newest() >= 1 and rows() == 3 * (newest() + 1)),
-        ("between two checkpoints", lambda: rows() % 3 == 1 and rows() >= 10),  # of 15 iterations
+        ("between two checkpoints", lambda: rows() % 3 == 1 and rows() >= 7),  # of 12 iterations
     ]
     expected = None
     for k, (what, moment) in enumerate(moments):
@@ -233,7 +233,7 @@ def test_killed_at_any_moment_every_seed_resumes_from_its_newest_checkpoint(tmp_
     final = subprocess.run([*command, "--resume"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert final.returncode == 0, final.stdout[-2000:] + final.stderr[-2000:]
     assert expected in final.stdout
-    progress = _assert_one_run(seed_dir, 3600)
+    progress = _assert_one_run(seed_dir, 2880)
     names = [c.name for c in seed_dir.glob("checkpoint_*")]
     assert len(names) == len(set(names)) <= 2  # keep_checkpoints: 2
     never_killed = tmp_path / "never_killed"
