@@ -15,7 +15,7 @@ import pytest
 
 from corl_inspect import load_experiment
 from corl_inspect.errors import ExperimentError
-from corl_inspect.run_folder import (CHECKPOINT_MARK_FILE, MODULE_PATH, RunFolder, checkpoint_index,
+from corl_inspect.run_folder import (CHECKPOINT_MARK_FILE, MODULE_PATH, TRAIN_LOG, RunFolder, checkpoint_index,
                                      read_checkpoint_mark, read_csv)
 from corl_inspect.training.resume import differing_keys, plan_resume
 from tests.conftest import EXPERIMENTS, ROOT
@@ -286,17 +286,15 @@ def test_ctrl_c_stops_the_sweep_cleanly_and_resume_finishes_it(tmp_path):
 
 # --- automatic retry ---------------------------------------------------------------------------
 
-def _trial_pid(seed_dir: Path, after_iteration: int = 0) -> int | None:
-    """The PID of the process training the seed, as Tune records it in every result (from a
-    result past `after_iteration`, so not an earlier session's)."""
-    import json
-
+def _trial_pid(log: Path, after: int = 0) -> int | None:
+    """The PID of the process training seed 0 in the run's newest session, as train.log says it
+    at the session's first iteration (read past byte `after`, so not an earlier session's)."""
     try:
-        lines = (seed_dir / "result.json").read_text().strip().splitlines()
-        last = json.loads(lines[-1]) if lines else {}
-        return int(last["pid"]) if last.get("training_iteration", 0) > after_iteration else None
-    except (OSError, ValueError, KeyError):
+        text = log.read_bytes()[after:].decode(errors="replace")
+    except OSError:
         return None
+    pids = re.findall(r"seed 0: trains in process (\d+) on ", text)
+    return int(pids[-1]) if pids else None
 
 
 def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path):
@@ -312,6 +310,8 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
     first = subprocess.run([*command, "--timesteps", "960"], cwd=ROOT, env=env, capture_output=True, text=True,
                            timeout=300)
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    train_log = out / "smoke" / TRAIN_LOG
+    first_session = train_log.stat().st_size  # what the first session wrote
     log = (tmp_path / "train.log").open("w")
     process = subprocess.Popen([*command, "--timesteps", "4800", "--resume"], cwd=ROOT, env=env, stdout=log,
                                stderr=subprocess.STDOUT, start_new_session=True)
@@ -322,7 +322,7 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
             # between two checkpoints (every 3rd iteration), with one or two iterations to redo and
             # iterations left after it (20 in all); a slow machine may step past one window, not all
             if 7 <= rows <= 17 and rows % 3 != 0:
-                killed = _trial_pid(seed_dir, after_iteration=4)  # this session's trial
+                killed = _trial_pid(train_log, after=first_session)  # this session's trial
                 if killed is not None and killed != process.pid:
                     os.kill(killed, signal.SIGKILL)
                     break
@@ -348,5 +348,5 @@ def test_a_seed_whose_process_dies_is_retried_from_its_last_checkpoint(tmp_path)
 
     restart_steps = [int(r["env_steps"]) for r in progress if int(r["iteration"]) in (5,)]
     assert restart_steps[0] in _event_starts(seed_dir)  # TensorBoard purges from each restart on
-    assert _trial_pid(seed_dir) != killed  # the rest ran in a new process
+    assert _trial_pid(train_log, after=first_session) not in (killed, None)  # the rest ran in a new process
     assert all(re.fullmatch(r"127\.0\.0\.1/[0-9a-f]{8}", r["node"]) for r in progress)  # where each ran

@@ -3,6 +3,7 @@ failure isolation, kill and resume. Ray starts once for the in-process tests."""
 import csv
 import json
 import os
+import re
 import time
 
 import pytest
@@ -43,6 +44,7 @@ def test_sweep_of_two_seeds_writes_everything(smoke_run):
     assert "2 of 2 seed(s) finished" in lines[-1]
     log = (run / "train.log").read_text()  # every iteration's full line, in the run folder
     assert "smoke seed 1 | it    2" in log and "smoke seed 0: finished" in log
+    assert re.search(r"smoke seed 1: trains in process \d+ on ", log)  # whom to look at with top or py-spy
     table = [line for line in lines if line.lstrip().startswith("seed ") and "of budget" in line]
     assert table, "no status table printed"  # not a terminal: plain tables, the last at the end
 

@@ -123,6 +123,9 @@ class RunRecorder(tune.Callback):
             folder.restart_progress(self.names, from_iteration=line["iteration"])
             self._close_board(trial)  # and TensorBoard forgets what was trained past the restart
             self._boards[trial.trial_id] = self._open_board(trial, purge_step=int(line["env_steps"] or 0))
+            # which process to look at (py-spy, top, kill) for this session of the seed
+            self._log(f"{self.label(trial)}: trains in process {result.get('pid', '?')} on "
+                      f"{result.get('hostname', '?')} ({result.get('node_ip', '?')})")
         folder.append_progress(self.names, line)
         self._board(trial, line)
         self._log(self._line(trial, line))
