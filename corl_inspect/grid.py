@@ -112,7 +112,7 @@ def variants(experiment: Experiment, grid: Mapping[str, list[Any]]) -> list[Vari
 def write_grid_file(folder: Path, grid: Mapping[str, list[Any]], found: Sequence[Variant]) -> None:
     """grid.json at the top of the grid's run folder: the keys, and each variant's overrides; a
     resumed grid keeps the variants trained before (values are added, never forgotten)."""
-    from corl_inspect.run_folder import write_text
+    from corl_inspect.files import write_text
 
     path = folder / GRID_FILE
     before = json.loads(path.read_text()) if path.is_file() else {"grid": {}, "variants": []}

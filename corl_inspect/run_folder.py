@@ -5,9 +5,8 @@
             experiment.yaml                the resolved experiment, training.seeds = [s]
             run_info.json                  git revision, versions, command, host
             progress.csv                   one row per training iteration (`progress_columns`)
-            checkpoint_<i>/                RLlib's checkpoint, plus
-                curricula.json             the trainer's own state: curricula, env steps, iteration
-                complete.json              written once the checkpoint is whole on disk (resume starts there)
+            checkpoint_<i>/                RLlib's checkpoint, plus the trainer's state and the mark
+                                           that it is whole on disk (`checkpoint_files`)
         train.log                          every iteration's full line and the sweep's events
         eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`, atomically)
         report/  report.md and figures                     (`corl-inspect report`)
@@ -16,7 +15,7 @@
 Training writes through it (`training.progress`, `training.algorithm`), evaluation reads
 through it. Everything is found relative to the run folder, so a run made on another machine or
 a cluster and copied here works the same. The experiment, run_info, a rewritten progress.csv,
-the trainer state and the evaluation's files are replaced atomically (`write_text`, `write_csv`):
+and the evaluation's files are replaced atomically (`files.write_text`, `files.write_csv`):
 a half-written file never replaces a good one; progress rows are appended.
 """
 from __future__ import annotations
@@ -32,8 +31,11 @@ from typing import Any, Iterable
 
 import yaml
 
+from corl_inspect.checkpoint_files import (MODULE_FILES, MODULE_PATH, check_checkpoint, checkpoint_index,
+                                           read_checkpoint_mark, read_trainer_state)
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
+from corl_inspect.files import read_csv, write_csv, write_text
 from corl_inspect.load import load_experiment
 from corl_inspect.yaml_loader import apply_override
 
@@ -41,12 +43,6 @@ EXPERIMENT_FILE = "experiment.yaml"
 RUN_INFO_FILE = "run_info.json"
 PROGRESS_FILE = "progress.csv"
 TRAIN_LOG = "train.log"  # in the run folder: every iteration's line and the events, all sessions
-TRAINER_STATE_FILE = "curricula.json"  # inside each checkpoint; the name older runs have
-CHECKPOINT_MARK_FILE = "complete.json"  # inside each checkpoint, once it is whole on disk: iteration, env steps
-SAMPLING_STATE_FILE = "sampling_state.pkl"  # inside each checkpoint: what a bit-for-bit resume needs (sampling_state)
-MODULE_PATH = Path("learner_group") / "learner" / "rl_module" / "default_policy"  # the policy inside a checkpoint
-MODULE_FILES = ("metadata.json", "class_and_ctor_args.pkl", "module_state.pkl")  # what loading the policy reads
-RLLIB_CHECKPOINT_FILE = "rllib_checkpoint.json"  # RLlib's mark of a checkpoint folder
 EVAL_DIR, REPORT_DIR, EXPORT_DIR = "eval", "report", "export"
 EPISODES_FILE, SUMMARY_JSON, SUMMARY_MD = "episodes.csv", "summary.json", "summary.md"  # in eval/
 REPORT_FILE = "report.md"  # in report/, beside the figures
@@ -79,29 +75,6 @@ def seed_dir_name(seed: int) -> str:
     return f"{SEED_PREFIX}{seed}"
 
 
-def checkpoint_index(path: Path) -> int:
-    """The iteration number in a checkpoint folder's name (checkpoint_000012 -> 12): the one order."""
-    return int(re.sub(r"\D", "", path.name) or 0)
-
-
-def write_text(path: Path, text: str) -> Path:
-    """Write a file so that it is either the old one or the whole new one, never half."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
-
-
-def write_csv(path: Path, rows: list[dict[str, Any]], columns: Iterable[str] | None = None) -> Path:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(columns if columns is not None else rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
-    return path
-
-
 def read_summary(path: Path, required: Iterable[str] = (), why: str = "") -> dict[str, Any]:
     """An evaluation's summary.json: a JSON object holding every `required` key, else one
     ExperimentError naming the file (and the first key it lacks, with `why` that key is needed)."""
@@ -119,13 +92,6 @@ def read_summary(path: Path, required: Iterable[str] = (), why: str = "") -> dic
     if missing:
         raise ExperimentError(f"lacks {', '.join(missing)}: {why}", file=str(path), key=missing[0])
     return summary
-
-
-def read_csv(path: Path) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with path.open() as f:
-        return list(csv.DictReader(f))
 
 
 @dataclass(frozen=True)
@@ -292,22 +258,6 @@ class SeedFolder:
         return max(kept, key=score)
 
 
-def check_checkpoint(checkpoint: Path) -> Path:
-    """`checkpoint`, once it has RLlib's layout: its rllib_checkpoint.json (JSON) and the policy
-    module's files; an error naming what is missing otherwise. Nothing is unpickled."""
-    mark = checkpoint / RLLIB_CHECKPOINT_FILE
-    try:
-        json.loads(mark.read_text())
-    except (OSError, ValueError):
-        raise ExperimentError(f"not an RLlib checkpoint: {RLLIB_CHECKPOINT_FILE} is missing or not JSON",
-                              file=str(checkpoint), allowed="a checkpoint_* folder written by training") from None
-    missing = [name for name in MODULE_FILES if not (checkpoint / MODULE_PATH / name).is_file()]
-    if missing:
-        raise ExperimentError(f"the checkpoint's policy module is incomplete: {', '.join(missing)} missing",
-                              file=str(checkpoint / MODULE_PATH), allowed=", ".join(MODULE_FILES))
-    return checkpoint
-
-
 @dataclass(frozen=True)
 class LoadPlan:
     """The checked checkpoints of a run folder, one per seed, and what loading them will read."""
@@ -330,33 +280,6 @@ class LoadPlan:
                 pickles = ", ".join(n for n in MODULE_FILES if n.endswith(".pkl"))
                 text += f"; unpickles {pickles} in {'/'.join(MODULE_PATH.parts)} of {chosen}"
         return text + "; a run folder is code: load only one you trust (docs/security.md)"
-
-
-def write_trainer_state(checkpoint_dir: Path, state: dict[str, Any]) -> None:
-    write_text(Path(checkpoint_dir) / TRAINER_STATE_FILE, json.dumps(state, indent=1))
-
-
-def write_checkpoint_mark(checkpoint_dir: Path, iteration: int, env_steps: int, reached_bar: bool = False) -> None:
-    """Mark a checkpoint whole: called on the driver once Tune has persisted it (a kill while
-    it is copied leaves a checkpoint without the mark, which resume passes over). `reached_bar`:
-    the seed had met training.stop_when (it is finished)."""
-    write_text(Path(checkpoint_dir) / CHECKPOINT_MARK_FILE,
-               json.dumps({"iteration": int(iteration), "env_steps": int(env_steps), "reached_bar": bool(reached_bar)}))
-
-
-def read_checkpoint_mark(checkpoint_dir: Path) -> dict[str, Any] | None:
-    """{"iteration", "env_steps", "reached_bar"} of a whole checkpoint; None for one never marked whole."""
-    path = Path(checkpoint_dir) / CHECKPOINT_MARK_FILE
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-
-
-def read_trainer_state(checkpoint_dir: Path) -> dict[str, Any]:
-    """The trainer's state saved in a checkpoint; {} for a checkpoint without one."""
-    path = Path(checkpoint_dir) / TRAINER_STATE_FILE
-    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from corl_inspect.run_folder import read_csv
+from corl_inspect.files import read_csv
 from tests.conftest import EXPERIMENTS, ROOT
 
 RAY = Path(sys.executable).with_name("ray")

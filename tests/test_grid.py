@@ -8,7 +8,7 @@ import yaml
 from corl_inspect import load_experiment
 from corl_inspect.errors import ExperimentError
 from corl_inspect.grid import grid_of, parse_grid_option, variant_name, variants
-from corl_inspect.run_folder import read_csv
+from corl_inspect.files import read_csv
 from tests.conftest import EXPERIMENTS
 
 SMOKE = EXPERIMENTS / "smoke.yaml"

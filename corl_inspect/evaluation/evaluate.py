@@ -21,7 +21,8 @@ from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import load_policy
 from corl_inspect.rollout import first_episodes
 from corl_inspect.run_info import git_revision
-from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder, write_csv, write_text
+from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder
+from corl_inspect.files import write_csv, write_text
 
 
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),

@@ -19,7 +19,8 @@ from torch import nn
 
 from corl_inspect.errors import ExperimentError
 from corl_inspect.policy import load_module, load_policy
-from corl_inspect.run_folder import ACTOR_FILES, EXPORT_DIR, RunFolder, seed_dir_name, write_text
+from corl_inspect.run_folder import ACTOR_FILES, EXPORT_DIR, RunFolder, seed_dir_name
+from corl_inspect.files import write_text
 
 
 class PlainActor(nn.Module):

@@ -18,8 +18,8 @@ from typing import Any, Callable, Sequence
 from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.evaluate import summarise_rows
 from corl_inspect.evaluation.summary import summary_markdown
-from corl_inspect.run_folder import (EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, read_csv, read_summary, write_csv,
-                                     write_text)
+from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, read_summary
+from corl_inspect.files import read_csv, write_csv, write_text
 
 SAME = ("experiment", "experiment_digest", "episodes_per_seed", "start_seed", "checkpoint", "bootstrap_reps",
         "columns")  # what every part's summary.json must give alike
