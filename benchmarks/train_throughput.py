@@ -1,7 +1,7 @@
 """End-to-end PPO training speed (sampling + learning), RLlib against a minimal loop doing the same work.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.train_throughput [--iterations-paper 8] [--iterations-tuned 4]
-        [--variants lean rllib_runner rllib] [--interleaved --rounds 12]
+        [--variants lean rllib_runner rllib rllib_learner] [--settings paper tuned] [--interleaved --rounds 12]
 
 Two settings of the binary experiment: the paper's (1 env, batch 1500, minibatch 1500, 30 epochs)
 and a throughput-tuned one (32 envs, batch 8192, minibatch 512, 10 epochs). For each: env-steps/s
@@ -9,7 +9,8 @@ of `ExperimentPPO` (RLlib, sampling in the trial's process, torch on one thread)
 `benchmarks/minimal_ppo.py` on the same env with the same network, batch, minibatch and epochs,
 and the ratio; RLlib once per `--variants` choice: `lean` (our sampling connectors and env
 runner), `rllib_runner` (our connectors, RLlib's SingleAgentEnvRunner), `rllib` (RLlib's default
-connector pipelines and env runner); all three train bit-identically. `--interleaved` builds
+connector pipelines and env runner), `rllib_learner` (our sampling, RLlib's own PPOTorchLearner
+with its NaN checks); all four train bit-identically. `--interleaved` builds
 every variant's algorithm in one process and alternates their `train()` calls round by round, so
 that the machine's drift falls on all alike, with the minimal loop as the first of them
 (`--no-minimal` leaves it out); it prints each one's rate and the median over rounds of its rate
@@ -40,7 +41,9 @@ SETTINGS = {
 }
 
 
-VARIANTS = {"lean": ("lean", "lean"), "rllib_runner": ("lean", "rllib"), "rllib": ("rllib", "rllib")}  # connectors, runner
+VARIANTS = {"lean": ("lean", "lean"), "rllib_runner": ("lean", "rllib"), "rllib": ("rllib", "rllib"),
+            "rllib_learner": ("lean", "lean")}  # connectors, runner
+DEFAULT_VARIANTS = ["lean", "rllib_runner", "rllib"]
 
 
 def experiment_for(s: dict, variant: str = "lean"):
@@ -52,11 +55,21 @@ def experiment_for(s: dict, variant: str = "lean"):
                                     f"algorithm.num_epochs={s['epochs']}", "training.evaluation.every=0"])
 
 
-def rllib_rate(experiment, iterations: int) -> float:
+def algorithm_for(s: dict, variant: str):
+    """`ExperimentPPO` for the setting and variant (`rllib_learner`: RLlib's PPOTorchLearner)."""
     from corl_inspect.training.algorithm import ExperimentPPO
     from corl_inspect.training.ppo_config import ppo_config
 
-    algo = ExperimentPPO(config=ppo_config(experiment, seed=0))
+    config = ppo_config(experiment_for(s, variant), seed=0)
+    if variant == "rllib_learner":
+        from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+
+        config = config.learners(learner_class=PPOTorchLearner).framework(torch_skip_nan_gradients=False)
+    return ExperimentPPO(config=config)
+
+
+def rllib_rate(s: dict, variant: str, iterations: int) -> float:
+    algo = algorithm_for(s, variant)
     try:
         first = algo.train()  # warm-up: build, first sampling
         start, steps0 = time.perf_counter(), first["env_steps_total"]
@@ -74,10 +87,8 @@ def interleaved(s: dict, variants: list[str], rounds: int, minimal: bool = True)
     import statistics
 
     from benchmarks.minimal_ppo import iterate
-    from corl_inspect.training.algorithm import ExperimentPPO
-    from corl_inspect.training.ppo_config import ppo_config
 
-    algos = {v: ExperimentPPO(config=ppo_config(experiment_for(s, v), seed=0)) for v in variants}
+    algos = {v: algorithm_for(s, v) for v in variants}
     try:
         steppers = {}
         if minimal:
@@ -115,10 +126,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations-paper", type=int, default=8)
     parser.add_argument("--iterations-tuned", type=int, default=4)
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS, choices=list(VARIANTS))
     parser.add_argument("--interleaved", action="store_true",
                         help="alternate the variants' iterations in one process (ratios within a round)")
     parser.add_argument("--rounds", type=int, default=12, help="rounds of --interleaved")
+    parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     parser.add_argument("--no-minimal", action="store_true", help="--interleaved without the minimal loop")
     parser.add_argument("--no-sb3", action="store_true", help="leave out the Stable-Baselines3 yardstick")
     args = parser.parse_args()
@@ -133,15 +145,17 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}, "
           f"torch {torch.__version__}, ray {ray.__version__}")
     if args.interleaved:
-        for name, s in SETTINGS.items():
+        for name in args.settings:
+            s = SETTINGS[name]
             print(f"{name}: {s}", flush=True)
             interleaved(s, args.variants, args.rounds, minimal=not args.no_minimal)
         ray.shutdown()
         return
     print(f"{'setting':<8} {'sampling':<12} {'RLlib steps/s':>14} {'minimal steps/s':>16} {'RLlib / minimal':>16}")
-    for name, s in SETTINGS.items():
+    for name in args.settings:
+        s = SETTINGS[name]
         iterations = args.iterations_paper if name == "paper" else args.iterations_tuned
-        rllib = {v: rllib_rate(experiment_for(s, v), iterations) for v in args.variants}
+        rllib = {v: rllib_rate(s, v, iterations) for v in args.variants}
         experiment = experiment_for(s)
         minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations=1)  # warm-up
         minimal = minimal_run(experiment, s["num_envs"], s["batch"], s["minibatch"], s["epochs"], iterations)

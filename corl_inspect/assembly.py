@@ -13,7 +13,7 @@ from gymnasium import spaces
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Component, Experiment
 from corl_inspect.pipeline import KeyedPlugin, Pipeline
-from corl_inspect.plugin import FILTER_FIELDS, BuildContext, Plugin, missing_members
+from corl_inspect.plugin import FILTER_FIELDS, BuildContext, ParameterError, Plugin, missing_members
 from corl_inspect.schema import SECTION_KINDS
 from corl_inspect.yaml_loader import origin_of
 
@@ -24,6 +24,8 @@ FLAG_SPACE = spaces.Box(0, 1, (), np.bool_)  # each of signals["dones"]
 def _build(component: Component, context: BuildContext, experiment: Experiment) -> Plugin:
     try:
         return component.plugin(component.params, context)
+    except ParameterError as exc:
+        raise experiment.parameter_error(component, exc, "cannot be built") from None
     except (ValueError, TypeError) as exc:
         if isinstance(exc, ExperimentError):
             raise

@@ -15,7 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from corl_inspect.errors import ExperimentError, key_path
-from corl_inspect.plugin import Params, Plugin
+from corl_inspect.plugin import ParameterError, Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import (
     IDENTIFIER, RESERVED_INFO, RESERVED_METRICS, RESERVED_SOURCES, SECTION_KINDS, SOURCE_SECTIONS, ExperimentSpec, MetricSpec, ReportSpec,
@@ -139,6 +139,32 @@ class Experiment:
     def error(self, loc: Sequence, problem: str, **details: Any) -> ExperimentError:
         """An error about key path `loc`, naming the file (or override) that set it."""
         return ExperimentError(problem, file=origin_of(self.origins, tuple(loc)), key=key_path(loc), **details)
+
+    def value_at(self, loc: Sequence) -> Any:
+        """The resolved value at key path `loc`; None where there is none (a default)."""
+        value: Any = self.data
+        for part in loc:
+            try:
+                value = value[part]
+            except (KeyError, IndexError, TypeError):
+                return None
+        return _plain(value)
+
+    def parameter_error(self, component: "Component", exc: ParameterError, during: str) -> ExperimentError:
+        """A plugin's `ParameterError` about its parameter `exc.param` (its own, or another
+        component's full path) as the one error naming the key and the file that set it, with
+        the value and file of each parameter the problem `weighs`."""
+        def loc_of(param: str) -> list:
+            return param.split(".") if param.startswith("env.") else [*component.path.split("."), *param.split(".")]
+
+        loc = loc_of(exc.param)
+        problem = f"{component.plugin.name} {during}: {exc.problem}"
+        if exc.weighs:
+            problem += "; it weighs " + ", ".join(
+                f"{key_path(loc_of(w))} = {self.value_at(loc_of(w))!r} ({origin_of(self.origins, tuple(loc_of(w)))})"
+                for w in exc.weighs)
+        return self.error(loc, problem, **({"given": exc.given} if exc.given is not None else {}),
+                          allowed=exc.allowed)
 
     def to_plain(self) -> dict[str, Any]:
         """The resolved experiment as plain dicts and lists (what `read_experiment` accepts)."""

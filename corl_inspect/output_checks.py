@@ -14,7 +14,7 @@ from typing import Iterable, Mapping
 import numpy as np
 from gymnasium import spaces
 
-from corl_inspect.errors import PluginOutputError
+from corl_inspect.errors import ExperimentError, PluginOutputError
 
 CHECK_OUTPUTS = ("first", "always", "never")
 
@@ -90,6 +90,16 @@ class OutputChecks:
             if bad.size:
                 raise PluginOutputError(f"{self.named('rewards.' + key, plugins[key])} returned a non-finite "
                                         f"reward ({float(value[bad[0]])}) in copies {bad[:8].tolist()}")
+
+    def parameter_error(self, where: str, plugin: object, exc: Exception) -> ExperimentError:
+        """A plugin's `ParameterError` raised while it runs, as the error naming the file that
+        configured the component and the parameter's key."""
+        key = exc.param if exc.param.startswith("env.") else f"env.{where}.{exc.param}"
+        weighs = [w if w.startswith("env.") else f"env.{where}.{w}" for w in exc.weighs]
+        problem = f"{getattr(plugin, 'name', type(plugin).__name__)}: {exc.problem}" + (
+            f"; it weighs {', '.join(weighs)}" if weighs else "")
+        return ExperimentError(problem, file=self.files.get(where), key=key,
+                               **({"given": exc.given} if exc.given is not None else {}), allowed=exc.allowed)
 
     def named(self, where: str, plugin: object) -> str:
         """'experiments/x.yaml: env.sensors.camera (plugin 'inspection_camera')'."""

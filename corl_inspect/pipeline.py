@@ -24,7 +24,7 @@ from pydantic import ValidationError
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
-from corl_inspect.plugin import Plugin, Signals, SignalSpaces, Simulator
+from corl_inspect.plugin import ParameterError, Plugin, Signals, SignalSpaces, Simulator
 from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
 from corl_inspect.spaces import concat_boxes
 
@@ -151,7 +151,12 @@ class Pipeline:
     def _act(self, actions: np.ndarray) -> Signals:
         """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
         slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
-        signals = {a.key: a.plugin.act(s) for a, s in zip(self.actuators, slices)}
+        signals = {}
+        try:
+            for a, s in zip(self.actuators, slices):
+                signals[a.key] = a.plugin.act(s)
+        except ParameterError as exc:
+            raise self.checks.parameter_error(f"actuators.{a.key}", a.plugin, exc) from None
         if self.checks.pending:
             for a in self.actuators:
                 self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
@@ -173,7 +178,10 @@ class Pipeline:
                        for name, space in self.signal_spaces[f.key].items()}
                 out |= {name: controls[name] for name in f.plugin.filtered_controls()}
             else:
-                out = f.plugin.apply(signals)
+                try:
+                    out = f.plugin.apply(signals)
+                except ParameterError as exc:
+                    raise self.checks.parameter_error(f"filters.{f.key}", f.plugin, exc) from None
                 if self.checks.pending:
                     self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
             signals[f.key] = out
@@ -195,7 +203,10 @@ class Pipeline:
             self.checks.fields("simulator", self.simulator, signals["sim"], self.signal_spaces["sim"])
         signals["episode"] = {"step": self.steps}
         for sensor in self.sensors:
-            signals[sensor.key] = sensor.plugin.measure(signals, started)
+            try:
+                signals[sensor.key] = sensor.plugin.measure(signals, started)
+            except ParameterError as exc:
+                raise self.checks.parameter_error(f"sensors.{sensor.key}", sensor.plugin, exc) from None
             if self.checks.pending:
                 self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
                                    self.signal_spaces[sensor.key])
@@ -205,7 +216,10 @@ class Pipeline:
         """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
         flags = {}
         for d in self.dones:
-            flag = d.plugin.check(signals)
+            try:
+                flag = d.plugin.check(signals)
+            except ParameterError as exc:
+                raise self.checks.parameter_error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
             flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
@@ -216,7 +230,10 @@ class Pipeline:
         """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
         terms = {}
         for r in self.rewards:
-            term = r.plugin.compute(signals, flags)
+            try:
+                term = r.plugin.compute(signals, flags)
+            except ParameterError as exc:
+                raise self.checks.parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
             terms[r.key] = np.where(running, term, 0.0)
@@ -237,7 +254,12 @@ class Pipeline:
         return code, ended & ~truncated, truncated
 
     def _observation(self, signals: Signals) -> np.ndarray:
-        parts = [o.plugin.observe(signals) for o in self.observations]
+        parts = []
+        try:
+            for o in self.observations:
+                parts.append(o.plugin.observe(signals))
+        except ParameterError as exc:
+            raise self.checks.parameter_error(f"observation.{o.key}", o.plugin, exc) from None
         if self.checks.pending:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)

@@ -49,6 +49,21 @@ def _split_ref(ref: str) -> tuple[str, str]:
     return source, field
 
 
+class ParameterError(ValueError):
+    """What a plugin raises about a parameter, while it is built or while it runs: the framework
+    turns it into the one `ExperimentError` naming the file that set the key, the key, what was
+    given and what is allowed.
+
+    `param`: the plugin's own parameter (`"brake_margin"`, `"speed_limit.base"`) or another
+    component's by its full path (`"env.dones.crash.buffer"`); `weighs`: further parameters,
+    the same way, that the problem depends on (each is named with its value and its file)."""
+
+    def __init__(self, problem: str, param: str, *, given: Any = None, allowed: str | None = None,
+                 weighs: tuple[str, ...] = ()) -> None:
+        self.problem, self.param, self.given, self.allowed, self.weighs = problem, param, given, allowed, tuple(weighs)
+        super().__init__(f"{param}: {problem}")
+
+
 class Params(BaseModel):
     """Base of every plugin's parameter model: unknown keys are refused, values are frozen."""
 

@@ -53,9 +53,13 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
     class Loader(yaml.SafeLoader):
         """A fresh SafeLoader per file, so `!include` knows which file it is in."""
 
+    included: dict[int, tuple[Any, str, Origins]] = {}  # id of an included mapping or list -> it, its file, its origins
+
     def include(loader: yaml.SafeLoader, node: yaml.Node) -> Any:
-        target = loader.construct_scalar(node)
-        data, _ = _read(path.parent / str(target), stack)
+        target = path.parent / str(loader.construct_scalar(node))
+        data, sub_origins = _read(target, stack)
+        if isinstance(data, (dict, list)):  # a scalar names the including file
+            included[id(data)] = (data, _display(target.resolve()), sub_origins)
         return data
 
     Loader.add_constructor("!include", include)
@@ -68,7 +72,7 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
         raise ExperimentError("the file is empty (an experiment needs at least name: and env:)", file=file)
     if isinstance(data, dict) and "plugins" in data:
         data["plugins"] = _plugin_paths(data["plugins"], path.parent)
-    origins = {p: file for p in leaf_paths(data)}
+    origins = {p: file for p in leaf_paths(data)} | _included_origins(data, included)
     if isinstance(data, dict) and isinstance(data.get("plugins"), list):  # each entry's own file
         origins.update({("plugins", m): file for m in data["plugins"] if isinstance(m, str)})
     if isinstance(data, dict) and "extends" in data:
@@ -88,6 +92,18 @@ def _read(path: Path, stack: tuple[Path, ...]) -> tuple[Any, Origins]:
         origins = {p: o for p, o in origins.items() if p[:1] != ("extends",)}
         data, origins = _merge_files(merged, data, merged_origins, origins)
     return data, origins
+
+
+def _included_origins(data: Any, included: dict[int, tuple[Any, str, Origins]], prefix: tuple = ()) -> Origins:
+    """The origins of what `!include` put into `data`: each key path inside an included file
+    names that file (and a file it included in turn, its own), not the file that includes it."""
+    found = included.get(id(data))
+    if found is not None and found[0] is data:
+        sub, file, sub_origins = found
+        return {(*prefix, *p): o for p, o in sub_origins.items()} if isinstance(sub, dict) else {prefix: file}
+    if isinstance(data, dict):
+        return {p: o for k, v in data.items() for p, o in _included_origins(v, included, (*prefix, k)).items()}
+    return {}
 
 
 def _merge_files(base: dict, overlay: Any, base_origins: Origins, overlay_origins: Origins) -> tuple[Any, Origins]:

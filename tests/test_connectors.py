@@ -184,7 +184,8 @@ def test_a_callback_that_listens_to_every_step_is_still_called(ray_session):
 
 
 def test_our_learner_trains_as_rllibs_own(ray_session):
-    """Two iterations with our PPO learner (one fused NaN check, no off-policyness statistic) and
+    """Two iterations with our PPO learner (one fused NaN check, no off-policyness statistic, the
+    loss statistics computed once per update) and
     with RLlib's PPOTorchLearner (its per-tensor checks on): the same weights to the bit, and
     the same learner statistics but the one ours skips."""
     from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
@@ -211,5 +212,8 @@ def test_our_learner_trains_as_rllibs_own(ray_session):
     skipped = "diff_num_grad_updates_vs_sampler_policy"
     assert skipped in stats[1] and skipped not in stats[0]
     assert {k: v for k, v in stats[1].items() if k != skipped}.keys() == stats[0].keys()
-    for key in ("policy_loss", "vf_loss", "mean_kl_loss", "curr_kl_coeff", "entropy"):
-        assert stats[0][key] == stats[1][key], key
+    # every statistic (ours computes the loss statistics once, from the last minibatch) but the
+    # timers and the throughputs
+    for key in stats[0]:
+        if not any(part in key for part in ("time", "throughput")):
+            assert np.array_equal(stats[0][key], stats[1][key], equal_nan=True), key

@@ -100,6 +100,20 @@ def test_include_tag_resolves_relative_to_the_including_file(tmp_path):
     assert exp.name == "inspection_binary"
 
 
+def test_a_bad_value_in_an_included_file_names_that_file(tmp_path):
+    """`!include` (at any depth) keeps the origin of every key it brings: an error names the
+    included file, not the one including it."""
+    (tmp_path / "parts").mkdir()
+    write(tmp_path, "parts/light.yaml", "model: binary\ntoo_dark: 7\n")
+    write(tmp_path, "parts/camera.yaml", "plugin: inspection_camera\nillumination: !include light.yaml\n")
+    err = error_of(child(tmp_path, "env: {sensors: {camera: !include parts/camera.yaml}}"))
+    assert err.file.endswith("parts/light.yaml"), str(err)
+    assert err.key.startswith("env.sensors.camera.illumination"), str(err)
+    err = error_of(child(tmp_path, "env: {sensors: {camera: !include parts/camera.yaml}}"),
+                   ["env.sensors.camera.plugin=nope"])
+    assert err.file == "--set env.sensors.camera.plugin=nope"  # an override still names itself
+
+
 def test_unsafe_yaml_tag_is_refused(tmp_path):
     path = write(tmp_path, "evil.yaml", "name: !!python/object/apply:os.system ['echo hacked']\n")
     err = error_of(path)

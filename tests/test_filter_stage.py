@@ -106,9 +106,25 @@ def test_a_penalty_on_interventions_is_a_weighted_signal(tmp_path, clip_module):
 
 
 def test_without_filters_the_plant_and_the_logs_are_as_before(binary):
+    """No filter stage: the simulator steps with exactly the actuators' force (each step's state
+    is the exact step of the last one under the thrusters' output, bit for bit), and nothing
+    about interventions is logged."""
+    from plugins.inspection.cw_dynamics import cw_step
+
     assert binary.section("filters") == () and not any("interventions" in c for c in binary.episode_columns)
-    env = make_env(binary, num_envs=2, seed=0)
+    env = make_env(binary, num_envs=3, seed=0)
     assert env.pipeline.filters == []
+    env.reset(seed=0)
+    sim, rng, checked = env.pipeline.simulator, np.random.default_rng(0), 0
+    for _ in range(60):
+        before, restarting = sim._x.copy(), env.pipeline.needs_reset.copy()
+        _, _, _, _, info = env.step(rng.uniform(-1, 1, (3, 3)))
+        force = env.pipeline.last_signals["thrusters"]["force"]
+        moved = ~restarting
+        np.testing.assert_array_equal(sim._x[moved], cw_step(before, force, sim._ad, sim._bd)[moved])
+        assert "interventions" not in info and "rta" not in env.pipeline.last_signals
+        checked += int(moved.sum())
+    assert checked > 150
 
 
 def test_a_filter_whose_control_no_actuator_provides_is_refused(tmp_path, clip_module):

@@ -3,6 +3,7 @@ the experiment, two files defining one name are named by file, paths resolve whe
 import re
 import shutil
 
+import numpy as np
 import pytest
 
 from corl_inspect import ExperimentError, load_experiment
@@ -50,3 +51,59 @@ def test_plugins_of_several_files_on_the_command_line_add_up(tmp_path):
                       "env:\n  sensors:\n    speed: {plugin: speed, source: sim.velocity}\n")
     experiment = load_experiment([EXPERIMENTS / "smoke.yaml", second])
     assert experiment.data["plugins"][0] == "plugins.inspection" and len(experiment.data["plugins"]) == 2
+
+
+PICKY = '''
+import numpy as np
+from pydantic import Field
+from corl_inspect.plugin import ParameterError, Params, Reward
+
+class PickyParams(Params):
+    limit: float = Field(description="m")
+    weight: float = Field(description="per step")
+
+class Picky(Reward):
+    name = "picky"
+    Params = PickyParams
+    tunable = ("weight",)
+
+    def __init__(self, params, context):
+        super().__init__(params, context)
+        _, crash = context.configured("dones", "crash")
+        if params.limit < crash.buffer:
+            raise ParameterError("the limit lies inside the crash buffer", "limit", given=params.limit,
+                                 allowed="at least the crash buffer", weighs=("env.dones.crash.buffer",))
+
+    def compute(self, signals, dones):
+        if self.params.weight < 0:
+            raise ParameterError("a negative weight pays for nothing", "weight", given=self.params.weight,
+                                 allowed="0 or more")
+        return np.full(self.num_envs, self.params.weight)
+
+PLUGINS = (Picky,)
+'''
+
+
+def test_a_plugins_parameter_error_names_the_file_and_key_at_build_and_while_it_runs(tmp_path):
+    """`ParameterError` from a plugin file's reward, in `__init__` (naming another component's
+    parameter it weighs, with its value and file) and while it runs (a value set at run time)."""
+    from corl_inspect import make_env
+
+    (tmp_path / "picky.py").write_text(PICKY)
+    path = tmp_path / "picky.yaml"
+    path.write_text(f"name: p\nextends: {EXPERIMENTS / 'smoke.yaml'}\nplugins: [picky.py]\n"
+                    "env:\n  rewards:\n    picky: {plugin: picky, limit: 20.0, weight: 0.1}\n")
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(path, ["env.dones.crash.buffer=30"])
+    err = info.value
+    assert err.file == str(path) and err.key == "env.rewards.picky.limit" and err.given == 20.0, str(err)
+    assert "picky cannot be built: the limit lies inside the crash buffer" in str(err)
+    assert "it weighs env.dones.crash.buffer = 30 (--set env.dones.crash.buffer=30)" in str(err)
+    env = make_env(load_experiment(path), num_envs=2, seed=0)
+    env.reset(seed=0)
+    env.set_parameter("env.rewards.picky.weight", -1.0)  # as a curriculum would
+    with pytest.raises(ExperimentError) as info:
+        env.step(np.zeros((2, 3)))
+    err = info.value
+    assert err.file == str(path) and err.key == "env.rewards.picky.weight" and err.given == -1.0, str(err)
+    assert "a negative weight pays for nothing" in str(err)

@@ -61,39 +61,85 @@ def test_an_allowed_command_keeps_the_next_state_in_the_safe_set(model):
     assert model.in_safe_set(x @ model.phi.T + np.clip(force, -1, 1) @ model.gamma.T).all()
 
 
-def test_the_qp_agrees_with_an_independent_solver_on_10000_states(model):
-    """Clarabel (interior point), polished by SciPy's SLSQP where it is not already within 1e-7."""
+def test_every_start_of_the_paper_lies_in_the_safe_set(model):
+    """docs/safety.md's premise for the guarantee from the first step: 200,000 starts drawn as the
+    simulator draws them (rta_binary's initial conditions) are all in S."""
+    from plugins.inspection.initial_conditions import sample_initial_conditions
+
+    initial = load_experiment(RTA).simulator.params.initial
+    position, velocity, _ = sample_initial_conditions(np.random.default_rng(7), 200_000, initial.radius,
+                                                      initial.speed, initial.sun_angle)
+    x = np.hstack([position, velocity])
+    margins = {k: float(v.min()) for k, v in model.safe_set_margins(x).items()}
+    assert model.in_safe_set(x).all() and min(margins.values()) > 0, margins
+
+
+def independent_qp(a, c, centre, radius, desired):
+    """Per state, (the nearest allowed force by Clarabel (interior point), polished by SciPy's
+    SLSQP where it is not within 1e-7 of `near`, or None where Clarabel finds no allowed force)."""
     clarabel = pytest.importorskip("clarabel")
     from scipy import sparse
     from scipy.optimize import minimize
 
-    rng = np.random.default_rng(3)
-    x = shell_states(model, 40_000, rng)[:10_000]
-    assert len(x) == 10_000
-    desired = np.where(rng.random((len(x), 1)) < 0.8, rng.uniform(-1.5, 1.5, (len(x), 3)),
-                       rng.uniform(-0.2, 0.2, (len(x), 3)))
-    a, c, centre, radius = model.constraint_rows(x)
-    ours, status = nearest_allowed(desired, a, c, centre, radius)
-    assert (status == 0).sum() > 7_000 and (status == 1).sum() > 500  # both paths exercised
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
         setattr(settings, key, 1e-12)
     cones = [clarabel.NonnegativeConeT(len(ROWS)), clarabel.SecondOrderConeT(4)]
-    worst = 0.0
-    for e in range(len(x)):
+
+    def solve(e: int, near: np.ndarray):
         rows = sparse.csc_matrix(np.vstack([a[e], np.zeros((1, 3)), -np.eye(3)]))
         b = np.concatenate([c[e], [radius[e]], -centre[e]])
         solution = clarabel.DefaultSolver(sparse.csc_matrix(np.eye(3)), -desired[e], rows, b, cones, settings).solve()
+        if "Infeasible" in str(solution.status):
+            return None
         reference = np.array(solution.x)
-        if np.abs(reference - ours[e]).max() > 1e-7:
-            constraints = [{"type": "ineq", "fun": lambda u, e=e: c[e] - a[e] @ u, "jac": lambda u, e=e: -a[e]},
-                           {"type": "ineq", "fun": lambda u, e=e: radius[e] ** 2 - np.sum((u - centre[e]) ** 2),
-                            "jac": lambda u, e=e: -2 * (u - centre[e])}]
-            reference = minimize(lambda u, e=e: np.sum((u - desired[e]) ** 2), reference, method="SLSQP",
-                                 jac=lambda u, e=e: 2 * (u - desired[e]), constraints=constraints,
+        if np.abs(reference - near).max() > 1e-7:
+            constraints = [{"type": "ineq", "fun": lambda u: c[e] - a[e] @ u, "jac": lambda u: -a[e]},
+                           {"type": "ineq", "fun": lambda u: radius[e] ** 2 - np.sum((u - centre[e]) ** 2),
+                            "jac": lambda u: -2 * (u - centre[e])}]
+            reference = minimize(lambda u: np.sum((u - desired[e]) ** 2), reference, method="SLSQP",
+                                 jac=lambda u: 2 * (u - desired[e]), constraints=constraints,
                                  options={"ftol": 1e-16, "maxiter": 200}).x
-        worst = max(worst, float(np.abs(reference - ours[e]).max()))
+        return reference
+
+    return solve
+
+
+def test_the_qp_agrees_with_an_independent_solver_on_10000_states(model):
+    """Inside the safe set (where an allowed force always exists), to 1e-6."""
+    rng = np.random.default_rng(3)
+    x = shell_states(model, 40_000, rng)[:10_000]
+    assert len(x) == 10_000
+    desired = np.where(rng.random((len(x), 1)) < 0.8, rng.uniform(-1.5, 1.5, (len(x), 3)),
+                       rng.uniform(-0.2, 0.2, (len(x), 3)))
+    rows = model.constraint_rows(x)
+    ours, status = nearest_allowed(desired, *rows)
+    assert (status == 0).sum() > 7_000 and (status == 1).sum() > 500  # both paths exercised
+    solve = independent_qp(*rows, desired)
+    worst = max(float(np.abs(solve(e, ours[e]) - ours[e]).max()) for e in range(len(x)))
+    assert worst < 1e-6
+
+
+def test_outside_the_safe_set_the_qp_agrees_on_which_states_have_an_allowed_force(model):
+    """2,000 states outside S (too fast, or beyond a wall): where the QP finds no allowed force
+    Clarabel proves there is none, and elsewhere the two agree to 1e-6."""
+    rng = np.random.default_rng(11)
+    r = rng.uniform(10, 820, 6000)
+    direction, heading = rng.normal(size=(6000, 3)), rng.normal(size=(6000, 3))
+    speed = model.speed_limit(r) * rng.uniform(0.5, 1.6, 6000)
+    x = np.hstack([r[:, None] * direction / np.linalg.norm(direction, axis=1, keepdims=True),
+                   speed[:, None] * heading / np.linalg.norm(heading, axis=1, keepdims=True)])
+    x = x[~model.in_safe_set(x)][:2000]
+    assert len(x) == 2000
+    desired = rng.uniform(-1.5, 1.5, (len(x), 3))
+    rows = model.constraint_rows(x)
+    ours, status = nearest_allowed(desired, *rows)
+    assert (status < 0).sum() > 200 and (status >= 0).sum() > 1000  # both cases exercised
+    solve = independent_qp(*rows, desired)
+    references = [solve(e, ours[e]) for e in range(len(x))]
+    assert [ref is None for ref in references] == list(status < 0)
+    worst = max(float(np.abs(ref - ours[e]).max()) for e, ref in enumerate(references) if ref is not None)
     assert worst < 1e-6
 
 
@@ -173,8 +219,8 @@ def violations(env, policy, options=None, max_steps=None):
         bad += int((np.abs(force[pending]) > U_MAX).any(axis=1).sum())
         ended = (terminated | truncated) & pending
         bad += int(np.isin(info["outcome"][ended], ["crash", "lost"]).sum())
-        live = pending & ~ended  # an ended copy already shows its next start
-        count, n = check(live)
+        # every copy that ran this step, its last step included (autoreset is the next step's)
+        count, n = check(pending)
         bad, checked = bad + count, checked + n
         pending &= ~ended
     return bad, env.num_envs, checked
@@ -220,23 +266,38 @@ def test_outside_the_safe_set_it_recovers_where_it_can_and_brakes_where_it_canno
 
 
 def test_safe_starts_refuses_an_episode_that_starts_outside():
+    """One error naming the file that configured the filter, the key `safe_starts` and the
+    condition the start breaks."""
     env = make_env(load_experiment(RTA, ["env.filters.rta.safe_starts=true"]), num_envs=2, seed=0)
     env.reset(seed=0, options={"position": [[40.0, 0, 0], [60.0, 0, 0]], "velocity": [[-0.6, 0, 0], [0, 0, 0]]})
-    with pytest.raises(ValueError, match="copy 0 starts outside the safe set"):
+    with pytest.raises(ExperimentError) as info:
         env.step(np.zeros((2, 3)))
+    err = info.value
+    assert err.key == "env.filters.rta.safe_starts" and err.file == "experiments/parts/rta.yaml", str(err)
+    assert "copy 0 starts outside the safe set" in str(err) and "breaking speed (short by" in str(err)
+    assert "narrow the simulator's initial conditions" in str(err)
 
 
-@pytest.mark.parametrize("override, problem", [
-    ("env.filters.rta.speed_limit.base=0.05", "the backup keeps the speed limit"),
-    ("env.filters.rta.brake_margin=0.9", "the next brake fits the box"),
-    ("env.filters.rta.brake_margin=0.001", "the backup rests inside the lost radius"),
-    ("env.actuators.thrusters.max_thrust=0.01", "the next brake fits the box"),
+@pytest.mark.parametrize("override, problem, key", [
+    ("env.filters.rta.speed_limit.base=0.05", "the backup keeps the speed limit", "env.filters.rta.brake_margin"),
+    ("env.filters.rta.brake_margin=0.9", "the next brake fits the box", "env.filters.rta.brake_margin"),
+    ("env.filters.rta.brake_margin=0.001", "the backup rests inside the lost radius", "env.filters.rta.rest_margin"),
+    ("env.actuators.thrusters.max_thrust=0.01", "the next brake fits the box", "env.filters.rta.brake_margin"),
+    ("env.dones.crash.buffer=900", "the outer half clears the crash radius", "env.dones.lost.max_distance"),
+    ("env.simulator.step_size=60", "the backup keeps the speed limit", "env.filters.rta.brake_margin"),
 ])
-def test_constants_that_empty_the_safe_set_are_refused(override, problem):
+def test_constants_that_empty_the_safe_set_are_refused(override, problem, key):
+    """The error names the condition, its first constant as the key (with the file that set it),
+    and every other constant the condition weighs with its value and file: the one just changed
+    among them, named by its override."""
     with pytest.raises(ExperimentError) as info:
         load_experiment(RTA, [override])
     err = info.value
-    assert err.key == "env.filters.rta" and "the safe set cannot be held" in str(err) and problem in str(err)
+    assert err.key == key and "the safe set cannot be held" in str(err) and problem in str(err), str(err)
+    changed = override.split("=")[0]
+    assert err.file == f"--set {override}" or f"--set {override}" in str(err) or changed == "env.simulator.step_size", str(err)
+    if err.file != f"--set {override}":
+        assert err.file in ("experiments/parts/rta.yaml", "experiments/inspection_binary.yaml"), str(err)
 
 
 def test_the_filter_needs_the_done_it_names():

@@ -17,7 +17,8 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import Field
 
-from corl_inspect.plugin import BuildContext, ComponentKey, Filter, Params, SignalRef, Signals, read_signal
+from corl_inspect.plugin import (BuildContext, ComponentKey, Filter, ParameterError, Params, SignalRef, Signals,
+                                 read_signal)
 from plugins.inspection.chief import GuardedPlant
 from plugins.inspection.rta_model import RtaModel
 from plugins.inspection.rta_qp import nearest_allowed
@@ -69,8 +70,9 @@ class InspectionRta(Filter):
         source, self._field = params.control.split(".", 1)
         space = context.signal_spaces[source][self._field]
         if space.shape != (3,) or not (np.all(space.high == space.high[0]) and np.all(space.low == -space.high)):
-            raise ValueError(f"{params.control} must be a (3,) force with the same symmetric limit on every axis, "
-                             f"got {space}")
+            raise ParameterError("the guarded control must be a (3,) force with the same symmetric limit on every axis",
+                                 "control", given=params.control, allowed=f"an actuator's (3,) force; {source}.{self._field} "
+                                 f"is {space}")
         self.max_thrust = float(space.high[0])
         crash, lost = self._done(context, "crash", params.crash), self._done(context, "lost", params.lost)
         self.model = RtaModel(
@@ -79,17 +81,27 @@ class InspectionRta(Filter):
             crash_radius=float(sim.chief_radius) + crash.buffer, lost_radius=lost.max_distance,
             speed_base=params.speed_limit.base, speed_per_distance=params.speed_limit.per_distance,
             brake_margin=params.brake_margin, rest_margin=params.rest_margin)
-        failed = {name: margin for name, margin in self.model.certificate().items() if not margin >= 0}
+        failed = {name: c for name, c in self.model.certificate_conditions().items() if not c[0] >= 0}
         if failed:
-            text = "; ".join(f"{name} (short by {-margin:.4g})" for name, margin in failed.items())
-            raise ValueError(f"with these constants the safe set cannot be held: {text}")
+            text = "; ".join(f"{name.split(': ', 1)[1]} (short by {-margin:.4g})" for name, (margin, _) in failed.items())
+            params_of = {"brake_margin": "brake_margin", "rest_margin": "rest_margin", "speed_base": "speed_limit.base",
+                         "speed_per_distance": "speed_limit.per_distance", "crash_radius": f"env.dones.{params.crash}.buffer",
+                         "lost_radius": f"env.dones.{params.lost}.max_distance"}
+            weighed = [params_of[f] for _, fields in failed.values() for f in fields]
+            first, *others = dict.fromkeys(weighed)  # in order, once each
+            raise ParameterError(
+                f"with these constants the safe set cannot be held: {text}", first,
+                weighs=(*others, f"env.actuators.{source}"),
+                allowed="constants under which every condition of the certificate holds (docs/safety.md); the "
+                        "simulator's step, mass and mean motion weigh in each, with the thrust limit")
         self._space = spaces.Box(-self.max_thrust, self.max_thrust, (3,), np.float64)
 
     @staticmethod
     def _done(context: BuildContext, plugin: str, key: str):
         name, params = context.configured("dones", key)
         if name != plugin:
-            raise ValueError(f"dones.{key} is a {name!r} done; the filter needs a {plugin!r} one there")
+            raise ParameterError(f"dones.{key} is a {name!r} done; the filter needs a {plugin!r} one there", plugin,
+                                 given=key, allowed=f"the key of a {plugin!r} done")
         return params
 
     def filtered_controls(self) -> tuple[str, ...]:
@@ -113,8 +125,13 @@ class InspectionRta(Filter):
         outside, unsafe = ~safe[:len(x)], (~safe[len(x):] | ~within) & p.enabled
         if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
-            raise ValueError(f"{self.name}: copy {first} starts outside the safe set (safe_starts is set): "
-                             f"position {x[first, :3].tolist()} m, velocity {x[first, 3:].tolist()} m/s")
+            margins = {k: float(v[0]) for k, v in self.model.safe_set_margins(x[first:first + 1]).items()}
+            broken = ", ".join(f"{k} (short by {-v:.4g})" for k, v in margins.items() if v < 0)
+            raise ParameterError(
+                f"copy {first} starts outside the safe set: position {x[first, :3].tolist()} m, velocity "
+                f"{x[first, 3:].tolist()} m/s, breaking {broken}", "safe_starts", given=True,
+                allowed="starts inside the safe set (docs/safety.md): narrow the simulator's initial conditions, "
+                        "or safe_starts: false to brake back into it")
         force = desired.copy()
         if unsafe.any():
             x_u = x[unsafe]

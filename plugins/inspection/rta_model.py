@@ -148,6 +148,11 @@ class RtaModel:
         """Sufficient conditions, each a margin >= 0, under which u_b(x) meets every constraint
         for every x in S (docs/safety.md derives each). A negative margin names the constant to
         change."""
+        return {label: margin for label, (margin, _) in self.certificate_conditions().items()}
+
+    def certificate_conditions(self) -> dict[str, tuple[float, tuple[str, ...]]]:
+        """Each condition of `certificate` -> (its margin, the fields of this model it weighs,
+        the one its label names first; the plant's matrices and the thrust limit weigh in all)."""
         eps, delta, u_max = self.brake_margin, self.rest_margin, self.max_thrust
         r_c, r_m, mid = self.crash_radius, self.lost_radius, self.mid
         m = self.p[:, :3]  # rest drift: b of a deputy at rest at p is m p
@@ -175,16 +180,24 @@ class RtaModel:
         def inner_outer_rest(r: float) -> float:  # the same bound in the inner half (convex: ends)
             return r * (1 + mu) + eps * kappa + q_k / (2 * (r * (1 - mu) + eps * kappa_min))
 
+        eps_r, radii, speeds = ("brake_margin",), ("crash_radius", "lost_radius"), ("speed_base", "speed_per_distance")
         return {
-            "brake_margin: the next brake fits the box": u_max - eps - MARGIN_N - hold * r_m - eps * push,
-            "brake_margin: the backup keeps the speed limit": self.speed_base - (eps + MARGIN_N) * sigma_h,
-            "brake_margin: the push beats the drift at rest (inner half)": eps * kappa_min - mu * mid - MARGIN_M,
-            "rest_margin: the backup stays out of the crash radius": delta + eps * g_min - MARGIN_M,
-            "lost_radius: the outer half clears the crash radius": mid - eps * sigma_g - r_c - MARGIN_M,
+            "brake_margin: the next brake fits the box":
+                (u_max - eps - MARGIN_N - hold * r_m - eps * push, (*eps_r, "lost_radius")),
+            "brake_margin: the backup keeps the speed limit":
+                (self.speed_base - (eps + MARGIN_N) * sigma_h, (*eps_r, "speed_base")),
+            "brake_margin: the push beats the drift at rest (inner half)":
+                (eps * kappa_min - mu * mid - MARGIN_M, (*eps_r, *radii)),
+            "rest_margin: the backup stays out of the crash radius":
+                (delta + eps * g_min - MARGIN_M, ("rest_margin", *eps_r)),
+            "lost_radius: the outer half clears the crash radius":
+                (mid - eps * sigma_g - r_c - MARGIN_M, ("lost_radius", "crash_radius", *eps_r)),
             "rest_margin: the backup rests outside the crash radius (outer half)":
-                mid * (1 - mu) - eps * kappa - r_c - delta - MARGIN_M,
-            "rest_margin: the backup stays inside the lost radius": r_m - MARGIN_M - max(
+                (mid * (1 - mu) - eps * kappa - r_c - delta - MARGIN_M, ("rest_margin", *radii, *eps_r)),
+            "rest_margin: the backup stays inside the lost radius": (r_m - MARGIN_M - max(
                 outer_next(mid), outer_next(r_out), inner_next(r_c + delta), inner_next(mid + eps * sigma_g)),
-            "rest_margin: the backup rests inside the lost radius": r_out - MARGIN_M - max(
+                ("rest_margin", *radii, *eps_r, *speeds)),
+            "rest_margin: the backup rests inside the lost radius": (r_out - MARGIN_M - max(
                 outer_rest(mid), outer_rest(r_out), inner_outer_rest(r_c + delta), inner_outer_rest(mid)),
+                ("rest_margin", *radii, *eps_r, *speeds)),
         }
