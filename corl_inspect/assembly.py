@@ -97,10 +97,12 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
     context.signal_spaces["episode"] = {"step": STEP_SPACE}
 
     sections: dict[str, list[KeyedPlugin]] = {}
+    built_from: dict[str, str] = {}  # 'dones.crash' -> 'filters.rta': a component whose parameters another was built from
     for section in SECTION_KINDS:
         sections[section] = []
         for component in experiment.section(section):
             _check_reads(component, context, experiment)
+            context.configured = _recording(experiment, component.path.removeprefix("env."), built_from)
             plugin = _build(component, context, experiment)
             if section == "actuators":
                 context.signal_spaces[component.key] = _boxes(plugin.control_spaces(), component, experiment)
@@ -123,4 +125,14 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
     files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
              for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
     return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
-                    experiment.check_outputs, files)
+                    experiment.check_outputs, files, built_from)
+
+
+def _recording(experiment: Experiment, reader: str, built_from: dict[str, str]):
+    """`BuildContext.configured` for the component `reader`, noting each component whose
+    parameters it reads: those stay as built while the env runs (`Pipeline.set_parameter`)."""
+    def configured(section: str, key: str):
+        found = experiment.configured(section, key)
+        built_from.setdefault(f"{section}.{key}", reader)
+        return found
+    return configured

@@ -53,6 +53,7 @@ class Pipeline:
         info_level: str = "full",
         check_outputs: str = "first",
         files: Mapping[str, str | None] | None = None,
+        built_from: Mapping[str, str] | None = None,
     ) -> None:
         if info_level not in INFO_LEVELS:
             raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
@@ -74,6 +75,7 @@ class Pipeline:
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
+        self._built_from = dict(built_from or {})  # 'dones.crash' -> 'filters.rta', which read its parameters when built
         self._all = np.ones(num_envs, dtype=bool)
         self._mask_keys = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
         self._term_masks = {"_" + r.key: self._all for r in self.rewards}
@@ -314,6 +316,11 @@ class Pipeline:
         if param not in plugin.tunable:
             raise ExperimentError(f"{plugin.name} cannot change this parameter while running", key=path,
                                   given=param, allowed=", ".join(plugin.tunable) or "none")
+        reader = self._built_from.get(f"{section}.{key}")
+        if reader is not None:
+            raise ExperimentError(f"env.{reader} was built from env.{section}.{key}'s parameters (e.g. a filter's walls "
+                                  f"from a done's radius), so they stay as built while the env runs", key=path,
+                                  given=param, allowed="the value in the experiment file")
         return plugin, param, f"env.{section}.{key}.{param}"
 
     def get_parameter(self, path: str) -> Any:

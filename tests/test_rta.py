@@ -300,6 +300,28 @@ def test_constants_that_empty_the_safe_set_are_refused(override, problem, key):
         assert err.file in ("experiments/parts/rta.yaml", "experiments/inspection_binary.yaml"), str(err)
 
 
+def test_the_dones_the_filter_was_built_from_stay_as_built_while_it_runs():
+    """The filter's walls come from the crash and lost dones when it is built: setting their
+    radii at run time (a curriculum) is refused while the filter guards them, allowed without it."""
+    env = make_env(load_experiment(RTA), num_envs=2, seed=0)
+    for path in ("env.dones.crash.buffer", "dones.lost.max_distance"):
+        with pytest.raises(ExperimentError, match="env.filters.rta was built from env.dones.") as info:
+            env.set_parameter(path, 10.0)
+        assert info.value.key == path
+    plain = make_env(load_experiment(EXPERIMENTS / "inspection_binary.yaml"), num_envs=2, seed=0)
+    plain.set_parameter("env.dones.crash.buffer", 10.0)
+    assert plain.get_parameter("env.dones.crash.buffer") == 10.0
+
+
+@pytest.mark.parametrize("override", ["env.filters.rta.position=sim.velocity", "env.filters.rta.velocity=sim.position"])
+def test_the_filter_reads_the_state_its_step_predicts(override):
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(RTA, [override])
+    err = info.value
+    key = override.split("=")[0]
+    assert err.key == key and err.file == f"--set {override}" and err.allowed == "sim." + key.rsplit(".", 1)[1]
+
+
 def test_the_filter_needs_the_done_it_names():
     with pytest.raises(ExperimentError, match="dones.lost is a 'lost' done; the filter needs a 'crash' one"):
         load_experiment(RTA, ["env.filters.rta.crash=lost"])

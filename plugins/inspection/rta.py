@@ -8,8 +8,8 @@ radius and inside the lost radius, under the speed limit v0 + v1 |p|, and always
 one step inside that shell; from every state in it the filter finds an allowed force, so every
 enforced constraint holds at every step of the exact discrete-time plant. The plant (the exact
 step) comes from the simulator, the thrust limit from the actuator it guards, the radii from the
-crash and lost dones when the env is built: nothing is a second copy in the file (changing
-`dones.crash.buffer` or `dones.lost.max_distance` at run time does not move the filter's walls).
+crash and lost dones when the env is built: nothing is a second copy in the file (and the
+framework refuses to change those dones' parameters while the env runs: the walls stay as built).
 """
 from __future__ import annotations
 
@@ -32,8 +32,9 @@ class SpeedLimit(Params):
 
 class RtaParams(Params):
     control: SignalRef = Field(description="the force it guards, an actuator's signal, e.g. thrusters.force")
-    position: SignalRef = Field(description="deputy position before the step, m (e.g. sim.position)")
-    velocity: SignalRef = Field(description="deputy velocity before the step, m/s (e.g. sim.velocity)")
+    position: SignalRef = Field(description="deputy position before the step, m: sim.position (the state the "
+                                            "simulator's exact step predicts)")
+    velocity: SignalRef = Field(description="deputy velocity before the step, m/s: sim.velocity")
     crash: ComponentKey = Field(description="the crash done: the filter keeps |p| at or above its radius")
     lost: ComponentKey = Field(description="the lost done: the filter keeps |p| at or below its distance")
     speed_limit: SpeedLimit
@@ -74,6 +75,11 @@ class InspectionRta(Filter):
                                  "control", given=params.control, allowed=f"an actuator's (3,) force; {source}.{self._field} "
                                  f"is {space}")
         self.max_thrust = float(space.high[0])
+        for param, field in (("position", "position"), ("velocity", "velocity")):  # what state_matrix predicts
+            if getattr(params, param) != f"sim.{field}":
+                raise ParameterError(f"the filter predicts the simulator's own state [p, v] with its exact step, so "
+                                     f"{param} must be that state's", param, given=getattr(params, param),
+                                     allowed=f"sim.{field}")
         crash, lost = self._done(context, "crash", params.crash), self._done(context, "lost", params.lost)
         self.model = RtaModel(
             np.ascontiguousarray(sim.state_matrix, dtype=float), np.ascontiguousarray(sim.input_matrix, dtype=float),
