@@ -75,6 +75,12 @@ define evaluated_into
 	rm -rf results/safety/$(2) && mkdir -p results/safety/$(2)
 	cp $(1)/eval/summary.md $(1)/eval/summary.json $(1)/eval/episodes.csv results/safety/$(2)/
 endef
+# $(call progress_into,RUN,NAME): what training wrote of each seed of RUN (progress.csv and
+# run_info.json: steps, curves, git revision) into results/safety/NAME, beside its evaluation
+define progress_into
+	for d in $(1)/seed_*; do cp $$d/progress.csv results/safety/$(2)/progress_$${d##*/}.csv; \
+	  cp $$d/run_info.json results/safety/$(2)/run_info_$${d##*/}.json; done
+endef
 # docs/results.md, "Safety": each quickstart policy evaluated the other way round, the RTA filter
 # added to the policies trained without it and switched off for those trained with it (100
 # episodes per seed each); the runs' own eval/ is restored afterwards.
@@ -102,6 +108,7 @@ define row_a
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --seeds $(ROW_A_SEEDS) --output runs/row_a \
 	  $$([ -d runs/row_a/$(1) ] && echo --resume) $(TRAIN_ARGS)
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds,)
+	$(call progress_into,runs/row_a/$(1),$(1)_10_seeds)
 	$(call evaluated_into,runs/row_a/$(1),$(1)_10_seeds_with_rta,--set env.filters=@experiments/parts/rta.yaml)
 endef
 .PHONY: safety-row-a
@@ -121,6 +128,7 @@ define row_b
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs/row_b \
 	  $$([ -d runs/row_b/$(1) ] && echo --resume) $(TRAIN_ARGS)
 	$(call evaluated_into,runs/row_b/$(1),$(1),)
+	$(call progress_into,runs/row_b/$(1),$(1))
 	$(call evaluated_into,runs/row_b/$(1),$(1)_without_rta,--set env.filters.rta.enabled=false)
 endef
 safety-row-b-%: install
@@ -139,6 +147,8 @@ safety-row-a-blinn-phong-rest: install
 	$(call evaluated_into,$(ROW_A_REST),tuned_blinn_phong_seeds_8_9_with_rta,--set env.filters=@experiments/parts/rta.yaml)
 	$(VENV)/bin/corl-inspect pool results/safety/tuned_blinn_phong_seeds_0_7 results/safety/tuned_blinn_phong_seeds_8_9 \
 	  --output results/safety/tuned_blinn_phong_10_seeds
+	$(call progress_into,runs/row_a_seeds_0_7/tuned_blinn_phong,tuned_blinn_phong_10_seeds)
+	$(call progress_into,$(ROW_A_REST),tuned_blinn_phong_10_seeds)
 	$(VENV)/bin/corl-inspect pool results/safety/tuned_blinn_phong_seeds_0_7_with_rta \
 	  results/safety/tuned_blinn_phong_seeds_8_9_with_rta --output results/safety/tuned_blinn_phong_10_seeds_with_rta
 

@@ -1,0 +1,42 @@
+"""scripts/safety_table.py on hand-made summaries: every cell from its summary, a missing
+folder said, a summary of other sizes refused."""
+import importlib.util
+import json
+
+import pytest
+
+from tests.conftest import ROOT
+
+
+@pytest.fixture()
+def table(tmp_path, monkeypatch):
+    spec = importlib.util.spec_from_file_location("safety_table", ROOT / "scripts" / "safety_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(module, "RESULTS", tmp_path)
+    return module
+
+
+def _summary(folder, seeds=10, episodes=100, rta=True):
+    folder.mkdir(parents=True)
+    metrics = {"delta_v": {"iqm": 9.6123, "ci95": [9.4481, 9.7801]}}
+    if rta:
+        metrics |= {"rta_interventions": {"iqm": 44.6}, "rta_correction": {"iqm": 1.44}}
+    (folder / "summary.json").write_text(json.dumps({
+        "seeds": list(range(seeds)), "episodes_per_seed": episodes, "metrics": metrics,
+        "outcome_rates": {"success": 0.976, "timeout": 0.024}}))
+
+
+def test_each_cell_comes_from_its_summary(table, tmp_path):
+    _summary(tmp_path / "tuned_binary_rta_penalty")
+    line = table.row("binary", "policy", "**on**", "tuned_binary_rta_penalty")
+    assert line == "| binary | policy | **on** | 97.6 % | 0.0 % | 0.0 % | 2.4 % | 45, 1.4 N corrected | 9.61 [9.45, 9.78] |"
+    assert " |  | 9.61" in table.row("binary", "policy", "off", "tuned_binary_rta_penalty")  # no filter: no interventions
+    missing = table.row("binary", "policy", "off", "safety/absent")
+    assert "not yet run (safety/absent)" in missing and missing.count("|") == 10  # 9 columns
+
+
+def test_a_summary_of_other_sizes_is_refused(table, tmp_path):
+    _summary(tmp_path / "two_seeds", seeds=2)
+    with pytest.raises(SystemExit, match="2 seeds x 100 episodes, not 10 x 100"):
+        table.row("binary", "policy", "off", "two_seeds")
