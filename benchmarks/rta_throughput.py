@@ -6,7 +6,11 @@ For each illumination model, the paper's experiment and the same with `experimen
 under `env.filters` (everything else equal), at each size, under uniform random actions drawn
 ahead of time (which make the filter intervene on most steps: the expensive case) and under
 zero actions (where it passes the command on: the common case of a trained policy). Printed as
-env-steps/s and as the ratio with/without. Pin to one core for per-core figures: `taskset -c 0`.
+env-steps/s and as the ratio with/without. Under random actions the filtered env flies another
+trajectory (no crashes, no departures, so fewer restarts), so the same filter in shadow mode
+(`shadow: true`: it solves for the nearest allowed force on every step but passes the policy's
+own, so the trajectory is the bare env's) is timed beside it: its ratio is the filter's own cost
+where it would intervene. Pin to one core for per-core figures: `taskset -c 0`.
 """
 from __future__ import annotations
 
@@ -26,9 +30,10 @@ from benchmarks.env_throughput import MODELS, ROOT, timed  # noqa: E402
 FILTER = ROOT / "experiments/parts/rta.yaml"
 
 
-def with_filter(path) -> corl_inspect.Experiment:
+def with_filter(path, shadow: bool = False) -> corl_inspect.Experiment:
     data = corl_inspect.load_experiment(path).to_plain()
     data["env"]["filters"] = yaml.safe_load(FILTER.read_text())
+    data["env"]["filters"]["rta"]["shadow"] = shadow
     return corl_inspect.load_experiment(data)
 
 
@@ -53,14 +58,17 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"python {platform.python_version()}, numpy {np.__version__}")
-    print(f"{'model':<12} {'actions':<8} {'E':>5} {'without':>10} {'with RTA':>10} {'ratio':>6}")
+    print(f"{'model':<12} {'actions':<8} {'E':>5} {'without':>10} {'with RTA':>10} {'ratio':>6} {'shadow':>10} "
+          f"{'ratio':>6}")
     for name, path in MODELS.items():
-        plain, filtered = corl_inspect.load_experiment(path), with_filter(path)
+        plain, filtered, shadow = corl_inspect.load_experiment(path), with_filter(path), with_filter(path, True)
         for actions in ("random", "zero"):
             for e in args.sizes:
                 base = rate(plain, e, args.seconds, actions)
                 guarded = rate(filtered, e, args.seconds, actions)
-                print(f"{name:<12} {actions:<8} {e:>5} {base:>10,.0f} {guarded:>10,.0f} {guarded / base:>6.2f}")
+                watching = rate(shadow, e, args.seconds, actions)
+                print(f"{name:<12} {actions:<8} {e:>5} {base:>10,.0f} {guarded:>10,.0f} {guarded / base:>6.2f} "
+                      f"{watching:>10,.0f} {watching / base:>6.2f}", flush=True)
 
 
 if __name__ == "__main__":

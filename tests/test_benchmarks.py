@@ -1,4 +1,5 @@
 """The benchmark scripts run (so they cannot rot), on tiny sizes; time_to_result on a hand-made file."""
+import os
 import subprocess
 import sys
 
@@ -24,6 +25,16 @@ def test_env_stages_times_every_stage_on_tiny_sizes():
         assert f"blinn_phong, incremental, E={size}:" in done.stdout, done.stdout
     for label in ("sensors.camera", "sensors.cluster", "simulator.step", "_observation", "_info", "_rewards"):
         assert done.stdout.count(f"  {label} ") == 2, done.stdout
+
+
+def test_rta_throughput_times_the_filter_on_and_in_shadow_on_tiny_sizes():
+    done = subprocess.run([sys.executable, "-m", "benchmarks.rta_throughput", "--seconds", "0.05", "--sizes", "1", "3"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [line.split() for line in done.stdout.splitlines()[2:]]
+    assert len(rows) == 8 and all(len(r) == 8 for r in rows), done.stdout  # 2 models x 2 actions x 2 sizes
+    assert all(float(r[5]) > 0 and float(r[7]) > 0 for r in rows), done.stdout  # both ratios measured
 
 
 def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):

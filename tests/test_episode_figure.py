@@ -34,6 +34,17 @@ def test_the_episode_figure_is_laid_out_without_overlap():
     for j, line in enumerate(action_lines):
         y = line.get_ydata()
         assert y[-1] == y[-2] == record.actions[-2, j] != 0.0
+    # the filter's panel: the force it passed (solid) over the thrusters' (dashed), per axis, and
+    # where they differ it says it intervened
+    desired, passed = record.controls["rta"]["force"]
+    rta_lines = fig.axes[5].get_lines()
+    assert len(rta_lines) == 6 and "rta: force" in fig.axes[5].get_ylabel()
+    np.testing.assert_array_equal(rta_lines[0].get_ydata(), passed[:, 0])
+    np.testing.assert_array_equal(rta_lines[1].get_ydata(), desired[:, 0])
+    np.testing.assert_array_equal(desired[1:], np.clip(record.actions[:-1], -1, 1))  # the thrusters' 1 N per unit
+    changed = (desired != passed).any(axis=1)
+    np.testing.assert_array_equal(changed[1:], record.interventions["rta"][1:])
+    assert changed.any() and not changed.all()
     plt.close(fig)
 
 

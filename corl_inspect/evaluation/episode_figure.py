@@ -2,7 +2,9 @@
 
 Figure: the 3-D path around the origin coloured by time (cyan at the start), the light
 direction, points done (green) or not (red) at the end; over time the progress in %, position,
-velocity and actions (each held from its step to the next), and each safety filter's interventions (the steps it changed the command). Animation: the path growing, points changing colour, the light turning.
+velocity and actions (each held from its step to the next), and per safety filter the control it
+passed to the plant over the one asked for, with the steps it changed the command shaded.
+Animation: the path growing, points changing colour, the light turning.
 """
 from __future__ import annotations
 
@@ -47,14 +49,27 @@ def _scene(ax, r: EpisodeRecord, upto: int) -> None:
     ax.set_zlabel("z [m]")
 
 
-def _flags(ax, time: np.ndarray, flags: np.ndarray, label: str) -> None:
-    """A flag per step (a filter changed the command that led to it), shaded where it is set."""
-    ax.fill_between(time, 0, flags.astype(float), step="pre", color="tab:red", alpha=0.6, lw=0)
-    ax.set_ylim(0, 1.05)
-    ax.set_yticks([0, 1])
+def _filter_panel(ax, time: np.ndarray, flags: np.ndarray, controls: dict, key: str) -> None:
+    """A filter's panel: the control it passed to the plant (solid) over the one the actuator
+    asked for (dashed), each held over the step that led to a frame, and the steps where it
+    changed the command shaded; without a (k,) control, the flags alone."""
+    ax.fill_between(time, 0, flags.astype(float), step="pre", color="tab:red", alpha=0.25, lw=0,
+                    transform=ax.get_xaxis_transform(), label="intervened")
+    label = f"{key}\nintervened"
+    for name, (desired, passed) in controls.items():
+        for j in range(passed.shape[1]):
+            axis = AXES[j] if passed.shape[1] == 3 else str(j)
+            line, = ax.plot(time, passed[:, j], lw=1, drawstyle="steps-pre", label=f"{name} {axis}")
+            ax.plot(time, desired[:, j], lw=0.8, ls="--", alpha=0.6, color=line.get_color(), drawstyle="steps-pre")
+        label = f"{key}: {name}\n(dashed: asked)"
+    if not controls:
+        ax.set_ylim(0, 1.05)
+        ax.set_yticks([0, 1])
     ax.set_ylabel(label)
     ax.grid(alpha=0.3)
-    ax.text(0.01, 0.8, f"{int(flags[1:].sum())} of {len(flags) - 1} steps", transform=ax.transAxes, fontsize=7)
+    ax.legend(loc="best", fontsize=7, ncol=4)
+    ax.text(0.01, 0.85, f"intervened on {int(flags[1:].sum())} of {len(flags) - 1} steps", transform=ax.transAxes,
+            fontsize=7)
 
 
 def _held(time: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +115,7 @@ def draw_episode(r: EpisodeRecord, title: str) -> plt.Figure:
             ax.legend(loc="best", fontsize=7, ncol=3)
     for k, (key, flags) in enumerate(r.interventions.items(), start=len(series)):
         ax = fig.add_subplot(grid[k, 1], sharex=first)
-        _flags(ax, r.time, flags, f"{key}\nintervened")
+        _filter_panel(ax, r.time, flags, r.controls.get(key, {}), key)
     for ax in fig.axes[1:-1]:
         ax.tick_params(labelbottom=False)
     fig.axes[-1].set_xlabel(r.time_label)
