@@ -160,6 +160,24 @@ def test_far_from_every_constraint_the_filter_is_the_identity(model):
     np.testing.assert_array_equal(force, desired)  # bit for bit
 
 
+def test_near_the_walls_a_safe_command_passes_the_filter_unchanged(model):
+    """The filter as the env runs it, on states crowded at the walls of S: every force of the
+    thrusters whose next state is in S comes out bit for bit, flagged as no intervention; every
+    other one is replaced."""
+    rng = np.random.default_rng(6)
+    x = shell_states(model, 12_000, rng)[:4000]
+    env = make_env(load_experiment(RTA), num_envs=len(x), seed=0)
+    env.reset(seed=0, options={"position": x[:, :3], "velocity": x[:, 3:]})
+    action = rng.uniform(-1, 1, (len(x), 3)) * rng.random((len(x), 1)) ** 3  # from gentle to full thrust
+    env.step(action)
+    desired, out = env.pipeline.last_signals["thrusters"]["force"], env.pipeline.last_signals["rta"]
+    safe = model.in_safe_set(x @ model.phi.T + desired @ model.gamma.T)
+    assert 500 < safe.sum() < len(x) - 500  # both kinds, near the walls
+    np.testing.assert_array_equal(out["force"][safe], desired[safe])
+    assert not out["intervened"][safe].any() and out["intervened"][~safe].all()
+    assert (out["force"][~safe] != desired[~safe]).any(axis=1).all()
+
+
 def toward(obs):  # full thrust at the chief: the position is the first slice of the observation
     p = obs[:, :3]
     return -p / np.abs(p).max(axis=1, keepdims=True)
