@@ -187,22 +187,30 @@ ablation-quickstart_incremental_cluster: install
 # Issue 10's aim (a policy that flies safely without the filter): the filter in shadow mode during
 # training, the penalty on the correction it would have made (-0.1 and -1 per N), each evaluated
 # with the filter guarding and alone (about 30 minutes on 2 cores).
+# $(call shadow_ablation,RUN,TRAIN_ARGS,RESULTS[,EXPERIMENT,GUARDED,ALONE]): EXPERIMENT (default
+# ablation_quickstart_rta_shadow) trained into runs/RUN, evaluated with the --set GUARDED (default
+# env.filters.rta.shadow=false) and ALONE (default: as trained) into results/ablations/RESULTS.
 define shadow_ablation
 	$(if $(3),,$(error shadow_ablation needs the results folder's name))
-	$(VENV)/bin/corl-inspect train experiments/ablation_quickstart_rta_shadow.yaml --output runs $(2)
-	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set env.filters.rta.shadow=false
+	$(VENV)/bin/corl-inspect train experiments/$(or $(4),ablation_quickstart_rta_shadow).yaml --output runs $(2)
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 --set $(or $(5),env.filters.rta.shadow=false)
 	rm -rf results/ablations/$(3) && mkdir -p results/ablations/$(3)/with_rta results/ablations/$(3)/alone
 	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/ablations/$(3)/with_rta/
-	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
+	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100 $(if $(6),--set $(6))
 	cp runs/$(1)/eval/summary.md runs/$(1)/eval/summary.json runs/$(1)/eval/episodes.csv results/ablations/$(3)/alone/
 	cp runs/$(1)/seed_0/experiment.yaml runs/$(1)/seed_0/run_info.json results/ablations/$(3)/
 	for s in 0 1; do cp runs/$(1)/seed_$$s/progress.csv results/ablations/$(3)/progress_seed_$$s.csv; done
 endef
-.PHONY: ablation-quickstart_rta_shadow
+.PHONY: ablation-quickstart_rta_shadow ablation-quickstart_rta_weaning
 ablation-quickstart_rta_shadow: install
 	$(call shadow_ablation,ablation_quickstart_rta_shadow,,quickstart_rta_shadow)
 	$(call shadow_ablation,ablation_quickstart_rta_shadow_1,--set env.rewards.meddling.weight=-1.0 \
 	   --set name=ablation_quickstart_rta_shadow_1,quickstart_rta_shadow_1)
+# Weaning: the filter guards every episode at first; a share of the episodes that grows with the
+# policy's inspection (filters.rta.shadow_fraction on a curriculum) flies in shadow mode.
+ablation-quickstart_rta_weaning: install
+	$(call shadow_ablation,ablation_quickstart_rta_weaning,,quickstart_rta_weaning,ablation_quickstart_rta_weaning,\
+	   env.filters.rta.shadow_fraction=0.0,env.filters.rta.shadow_fraction=1.0)
 
 # One table and overlaid curves of the tuned and the paper-settings runs, beside the paper's rows.
 COMPARE := tuned_binary tuned_blinn_phong inspection_binary inspection_blinn_phong

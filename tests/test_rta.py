@@ -436,3 +436,45 @@ def test_the_shadow_experiment_pays_the_penalty_on_the_proposed_correction():
         obs, _, _, _, info = env.step(toward(obs))
         proposed = env.pipeline.last_signals["rta"]["proposed_correction"]
         np.testing.assert_allclose(info["reward_terms"]["meddling"], np.where(moved, -0.1 * proposed, 0.0))
+
+
+def test_a_shadow_fraction_flies_that_share_of_the_episodes_alone_whole_and_reproducibly():
+    """`shadow_fraction`: each copy's episode is guarded or in shadow as a whole; about that share
+    of (copy, episode) pairs are in shadow; 1 is `shadow: true` bit for bit; the same seeds give the
+    same choice; a curriculum may set it, within [0, 1]."""
+    def run(*overrides, steps=300):
+        env = make_env(dynamics_only(*overrides), num_envs=64, seed=0)
+        obs, _ = env.reset(seed=0)
+        rng, trace = np.random.default_rng(0), []
+        for _ in range(steps):
+            beginning = env.pipeline.steps == 0
+            obs, *_ = env.step(rng.uniform(-1, 1, (64, 3)))
+            out = env.pipeline.last_signals["rta"]
+            trace.append((beginning, out["force"].copy(), env.pipeline.last_signals["thrusters"]["force"].copy(),
+                          out["intervened"].copy(), out["proposed_correction"].copy(), obs))
+        return env, trace
+
+    _, half = run("env.filters.rta.shadow_fraction=0.5")
+    episode = np.full(64, -1)
+    kinds: dict[tuple[int, int], set[str]] = {}  # (copy, episode) -> how its unsafe forces were treated
+    for beginning, force, desired, intervened, proposed, _ in half:
+        episode += beginning
+        for c in np.flatnonzero(proposed > 0):
+            kinds.setdefault((c, episode[c]), set()).add("corrected" if intervened[c] else "passed")
+        assert ((force != desired).any(axis=1) == intervened).all()  # a correction, where flagged, only there
+    assert all(len(k) == 1 for k in kinds.values())  # an episode is guarded or in shadow, as a whole
+    share = sum(k == {"passed"} for k in kinds.values()) / len(kinds)
+    assert len(kinds) > 80 and 0.35 < share < 0.65, (len(kinds), share)
+    _, all_shadow = run("env.filters.rta.shadow_fraction=1.0", steps=60)
+    _, flag = run("env.filters.rta.shadow=true", steps=60)
+    for a, b in zip(all_shadow, flag):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    _, again = run("env.filters.rta.shadow_fraction=0.5", steps=60)
+    for a, b in zip(half[:60], again):
+        np.testing.assert_array_equal(a[1], b[1])
+    env = make_env(load_experiment(RTA), num_envs=2, seed=0)
+    env.set_parameter("filters.rta.shadow_fraction", 0.3)
+    assert env.get_parameter("filters.rta.shadow_fraction") == 0.3
+    with pytest.raises(ExperimentError):
+        env.set_parameter("filters.rta.shadow_fraction", 1.5)

@@ -46,6 +46,10 @@ class RtaParams(Params):
     shadow: bool = Field(False, description="true: the filter finds the nearest allowed force but passes the "
                                             "desired one (the policy alone, with `proposed_correction` saying how far "
                                             "the filter would have moved it, N)")
+    shadow_fraction: float = Field(0.0, ge=0, le=1, description=(
+        "the share of episodes flown in shadow mode (each copy's episode is in or out as a whole, by a "
+        "deterministic low-discrepancy sequence over copies and episodes): 0 guards every episode, 1 is "
+        "shadow: true; tunable, so a curriculum can wean a policy off the filter"))
 
 
 class InspectionRta(Filter):
@@ -59,7 +63,7 @@ class InspectionRta(Filter):
     Params = RtaParams
     simulator_interface = GuardedPlant
     correction_label = "summed correction [N]"  # |u - u_desired| summed over the episode
-    tunable = ("enabled", "shadow")
+    tunable = ("enabled", "shadow", "shadow_fraction")
 
     @classmethod
     def inputs(cls, params: RtaParams) -> dict[str, str]:
@@ -101,6 +105,8 @@ class InspectionRta(Filter):
                 allowed="constants under which every condition of the certificate holds (docs/safety.md); the "
                         "simulator's step, mass and mean motion weigh in each, with the thrust limit")
         self._space = spaces.Box(-self.max_thrust, self.max_thrust, (3,), np.float64)
+        self._episodes = np.zeros(context.num_envs, dtype=np.int64)  # episodes begun per copy
+        self._draw = np.zeros(context.num_envs)  # this episode's point in [0, 1): shadow where below the fraction
 
     @staticmethod
     def _done(context: BuildContext, plugin: str, key: str):
@@ -149,8 +155,22 @@ class InspectionRta(Filter):
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
         proposed = np.linalg.norm(force - desired, axis=1)
-        if p.shadow:  # the policy's force goes to the plant; the filter only says what it would have done
-            return {self._field: desired.copy(), "intervened": np.zeros(len(x), dtype=bool), "correction": np.zeros(len(x)),
-                    "proposed_correction": proposed, "outside": outside}
-        return {self._field: force, "intervened": proposed > 0, "correction": proposed, "proposed_correction": proposed,
+        shadow = self._in_shadow(signals["episode"]["step"] == 0)
+        if shadow.any():  # the policy's force goes to the plant; the filter only says what it would have done
+            force = np.where(shadow[:, None], desired, force)
+        applied = np.where(shadow, 0.0, proposed)
+        return {self._field: force, "intervened": applied > 0, "correction": applied, "proposed_correction": proposed,
                 "outside": outside}
+
+    def _in_shadow(self, beginning: np.ndarray) -> np.ndarray:
+        """(E,) bool: the copies flying this episode in shadow mode. A copy whose episode begins
+        draws its point (R2 sequence over copy and episode: deterministic, and evenly spread over
+        any window of copies and episodes), shadow where it lies below `shadow_fraction`."""
+        if self.params.shadow:
+            return np.ones(self.num_envs, dtype=bool)
+        if beginning.any():
+            copies = np.flatnonzero(beginning)
+            k = self._episodes[copies]
+            self._draw[copies] = np.mod(0.7548776662466927 * (copies + 1) + 0.5698402909980532 * k, 1.0)
+            self._episodes[copies] = k + 1
+        return self._draw < self.params.shadow_fraction
