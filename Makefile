@@ -78,8 +78,8 @@ endef
 # $(call progress_into,RUN,NAME): what training wrote of each seed of RUN (progress.csv and
 # run_info.json: steps, curves, git revision) into results/safety/NAME, beside its evaluation
 define progress_into
-	for d in $(1)/seed_*; do cp $$d/progress.csv results/safety/$(2)/progress_$${d##*/}.csv; \
-	  cp $$d/run_info.json results/safety/$(2)/run_info_$${d##*/}.json; done
+	for d in $(1)/seed_*; do cp $$d/progress.csv results/safety/$(2)/progress_$${d##*/}.csv && \
+	  cp $$d/run_info.json results/safety/$(2)/run_info_$${d##*/}.json || exit 1; done
 endef
 # docs/results.md, "Safety": each quickstart policy evaluated the other way round, the RTA filter
 # added to the policies trained without it and switched off for those trained with it (100

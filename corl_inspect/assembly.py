@@ -125,7 +125,7 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
     files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
              for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
     return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
-                    experiment.check_outputs, files, built_from)
+                    experiment.check_outputs, files, built_from, experiment.origins)
 
 
 def _recording(experiment: Experiment, reader: str, built_from: dict[str, str]):

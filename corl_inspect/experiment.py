@@ -163,8 +163,8 @@ class Experiment:
             problem += "; it weighs " + ", ".join(
                 f"{key_path(loc_of(w))} = {self.value_at(loc_of(w))!r} ({origin_of(self.origins, tuple(loc_of(w)))})"
                 for w in exc.weighs)
-        return self.error(loc, problem, **({"given": exc.given} if exc.given is not None else {}),
-                          allowed=exc.allowed)
+        given = exc.given if exc.given is not None else self.value_at(loc)
+        return self.error(loc, problem, **({"given": given} if given is not None else {}), allowed=exc.allowed)
 
     def to_plain(self) -> dict[str, Any]:
         """The resolved experiment as plain dicts and lists (what `read_experiment` accepts)."""

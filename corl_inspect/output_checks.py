@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from corl_inspect.errors import ExperimentError, PluginOutputError
+from corl_inspect.yaml_loader import origin_of
 
 CHECK_OUTPUTS = ("first", "always", "never")
 
@@ -23,11 +24,12 @@ class OutputChecks:
     """Which outputs to check now: every plugin's first (`first`), all (`always`) or none."""
 
     def __init__(self, mode: str, num_envs: int, files: Mapping[str, str | None] | None = None,
-                 expected: Iterable[str] = ()) -> None:
+                 expected: Iterable[str] = (), origins: Mapping[tuple, str] | None = None) -> None:
         if mode not in CHECK_OUTPUTS:
             raise ValueError(f"check_outputs must be one of {', '.join(CHECK_OUTPUTS)}, got {mode!r}")
         self.mode, self.num_envs = mode, num_envs
         self.files = dict(files or {})  # 'sensors.camera' -> the experiment file that configured it
+        self.origins = dict(origins or {})  # key path -> the file or override that gave it (the experiment's)
         self._done: set[str] = set()
         self._unseen = set(expected)  # `first`: the places whose first output is still to come
         # whether any output may still be checked: callers skip the calls (and their names) once not
@@ -94,11 +96,16 @@ class OutputChecks:
     def parameter_error(self, where: str, plugin: object, exc: Exception) -> ExperimentError:
         """A plugin's `ParameterError` raised while it runs, as the error naming the file that
         configured the component and the parameter's key."""
-        key = exc.param if exc.param.startswith("env.") else f"env.{where}.{exc.param}"
-        weighs = [w if w.startswith("env.") else f"env.{where}.{w}" for w in exc.weighs]
+        def full(param: str) -> str:
+            return param if param.startswith("env.") else f"env.{where}.{param}"
+
+        def origin(param: str) -> str | None:  # the file that set the key, else the component's
+            return origin_of(self.origins, tuple(full(param).split("."))) or self.files.get(where)
+
+        weighs = [f"{full(w)} ({origin(w)})" for w in exc.weighs]
         problem = f"{getattr(plugin, 'name', type(plugin).__name__)}: {exc.problem}" + (
             f"; it weighs {', '.join(weighs)}" if weighs else "")
-        return ExperimentError(problem, file=self.files.get(where), key=key,
+        return ExperimentError(problem, file=origin(exc.param), key=full(exc.param),
                                **({"given": exc.given} if exc.given is not None else {}), allowed=exc.allowed)
 
     def named(self, where: str, plugin: object) -> str:

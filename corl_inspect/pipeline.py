@@ -54,6 +54,7 @@ class Pipeline:
         check_outputs: str = "first",
         files: Mapping[str, str | None] | None = None,
         built_from: Mapping[str, str] | None = None,
+        origins: Mapping[tuple, str] | None = None,
     ) -> None:
         if info_level not in INFO_LEVELS:
             raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
@@ -63,7 +64,7 @@ class Pipeline:
         self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
         # each plugin's output against what it declares; `files`: 'sensors.camera' -> the file that configured it
         checked = ["simulator", *(f"{section}.{p.key}" for section, parts in sections.items() for p in parts)]
-        self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked)
+        self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked, origins=origins)
         # what every step needs, computed once
         self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
         slices = [o.plugin.space() for o in self.observations]
@@ -316,11 +317,6 @@ class Pipeline:
         if param not in plugin.tunable:
             raise ExperimentError(f"{plugin.name} cannot change this parameter while running", key=path,
                                   given=param, allowed=", ".join(plugin.tunable) or "none")
-        reader = self._built_from.get(f"{section}.{key}")
-        if reader is not None:
-            raise ExperimentError(f"env.{reader} was built from env.{section}.{key}'s parameters (e.g. a filter's walls "
-                                  f"from a done's radius), so they stay as built while the env runs", key=path,
-                                  given=param, allowed="the value in the experiment file")
         return plugin, param, f"env.{section}.{key}.{param}"
 
     def get_parameter(self, path: str) -> Any:
@@ -328,8 +324,15 @@ class Pipeline:
         return getattr(plugin.params, param)
 
     def set_parameter(self, path: str, value: Any) -> None:
-        """Set a tunable plugin parameter for all copies, checked by the plugin's model."""
+        """Set a tunable plugin parameter for all copies, checked by the plugin's model; not one
+        of a component another plugin was built from (it read them once, when it was built)."""
         plugin, param, full = self._find(path)
+        section, key, _ = split_parameter_path(path)
+        reader = self._built_from.get(f"{section}.{key}")
+        if reader is not None:
+            raise ExperimentError(f"env.{reader} was built from env.{section}.{key}'s parameters (e.g. a filter's walls "
+                                  f"from a done's radius), so they stay as built while the env runs", key=path,
+                                  given=param, allowed="the value in the experiment file")
         try:
             plugin.params = type(plugin.params).model_validate({**plugin.params.model_dump(), param: value})
         except ValidationError as exc:

@@ -291,7 +291,7 @@ def test_safe_starts_refuses_an_episode_that_starts_outside():
     with pytest.raises(ExperimentError) as info:
         env.step(np.zeros((2, 3)))
     err = info.value
-    assert err.key == "env.filters.rta.safe_starts" and err.file == "experiments/parts/rta.yaml", str(err)
+    assert err.key == "env.filters.rta.safe_starts" and err.file == "--set env.filters.rta.safe_starts=true", str(err)
     assert "copy 0 starts outside the safe set" in str(err) and "breaking speed (short by" in str(err)
     assert "narrow the simulator's initial conditions" in str(err)
 
@@ -312,6 +312,8 @@ def test_constants_that_empty_the_safe_set_are_refused(override, problem, key):
         load_experiment(RTA, [override])
     err = info.value
     assert err.key == key and "the safe set cannot be held" in str(err) and problem in str(err), str(err)
+    changed, value = override.split("=")
+    assert err.given == float(value) if changed == key else isinstance(err.given, float), str(err)  # the key's value
     changed = override.split("=")[0]
     assert err.file == f"--set {override}" or f"--set {override}" in str(err) or changed == "env.simulator.step_size", str(err)
     if err.file != f"--set {override}":
@@ -326,6 +328,7 @@ def test_the_dones_the_filter_was_built_from_stay_as_built_while_it_runs():
         with pytest.raises(ExperimentError, match="env.filters.rta was built from env.dones.") as info:
             env.set_parameter(path, 10.0)
         assert info.value.key == path
+    assert env.get_parameter("env.dones.crash.buffer") == 5.0  # reading is not changing
     plain = make_env(load_experiment(EXPERIMENTS / "inspection_binary.yaml"), num_envs=2, seed=0)
     plain.set_parameter("env.dones.crash.buffer", 10.0)
     assert plain.get_parameter("env.dones.crash.buffer") == 10.0
@@ -478,3 +481,18 @@ def test_a_shadow_fraction_flies_that_share_of_the_episodes_alone_whole_and_repr
     assert env.get_parameter("filters.rta.shadow_fraction") == 0.3
     with pytest.raises(ExperimentError):
         env.set_parameter("filters.rta.shadow_fraction", 1.5)
+    # a change while episodes run (a curriculum, after an iteration) applies from each copy's next episode
+    env = make_env(dynamics_only("env.dones.timeout.steps=30"), num_envs=64, seed=0)
+    obs, _ = env.reset(seed=0)
+    rng, episode, kinds = np.random.default_rng(1), np.full(64, -1), {}
+    for step in range(90):
+        if step == 10:
+            env.set_parameter("filters.rta.shadow_fraction", 1.0)
+        episode += env.pipeline.steps == 0
+        obs, *_ = env.step(rng.uniform(-1, 1, (64, 3)))
+        out = env.pipeline.last_signals["rta"]
+        for c in np.flatnonzero(out["proposed_correction"] > 0):
+            kinds.setdefault((c, episode[c]), set()).add("corrected" if out["intervened"][c] else "passed")
+    assert all(len(k) == 1 for k in kinds.values())  # no episode switched mode
+    assert any(k == {"corrected"} for (c, e), k in kinds.items() if e == 0)  # the first episodes stay guarded
+    assert all(k == {"passed"} for (c, e), k in kinds.items() if e >= 1)  # from the next, alone

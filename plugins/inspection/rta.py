@@ -106,7 +106,7 @@ class InspectionRta(Filter):
                         "simulator's step, mass and mean motion weigh in each, with the thrust limit")
         self._space = spaces.Box(-self.max_thrust, self.max_thrust, (3,), np.float64)
         self._episodes = np.zeros(context.num_envs, dtype=np.int64)  # episodes begun per copy
-        self._draw = np.zeros(context.num_envs)  # this episode's point in [0, 1): shadow where below the fraction
+        self._shadow = np.zeros(context.num_envs, dtype=bool)  # this episode flown in shadow mode (decided at its start)
 
     @staticmethod
     def _done(context: BuildContext, plugin: str, key: str):
@@ -165,12 +165,14 @@ class InspectionRta(Filter):
     def _in_shadow(self, beginning: np.ndarray) -> np.ndarray:
         """(E,) bool: the copies flying this episode in shadow mode. A copy whose episode begins
         draws its point (R2 sequence over copy and episode: deterministic, and evenly spread over
-        any window of copies and episodes), shadow where it lies below `shadow_fraction`."""
+        any window of copies and episodes) and is in shadow for the whole episode where the point
+        lies below `shadow_fraction` then (a curriculum's change applies from the next episode)."""
         if self.params.shadow:
             return np.ones(self.num_envs, dtype=bool)
         if beginning.any():
             copies = np.flatnonzero(beginning)
             k = self._episodes[copies]
-            self._draw[copies] = np.mod(0.7548776662466927 * (copies + 1) + 0.5698402909980532 * k, 1.0)
+            draw = np.mod(0.7548776662466927 * (copies + 1) + 0.5698402909980532 * k, 1.0)
+            self._shadow[copies] = draw < self.params.shadow_fraction
             self._episodes[copies] = k + 1
-        return self._draw < self.params.shadow_fraction
+        return self._shadow
