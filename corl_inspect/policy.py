@@ -12,7 +12,7 @@ import numpy as np
 import torch
 from ray.rllib.core.columns import Columns
 
-from corl_inspect.checkpoint_files import MODULE_PATH
+from corl_inspect.saved_state import MODULE_PATH
 
 
 def deterministic_policy(module):

@@ -6,7 +6,7 @@
             run_info.json                  git revision, versions, command, host
             progress.csv                   one row per training iteration (`progress_columns`)
             checkpoint_<i>/                RLlib's checkpoint, plus the trainer's state and the mark
-                                           that it is whole on disk (`checkpoint_files`)
+                                           that it is whole on disk (`saved_state`)
         train.log                          every iteration's full line and the sweep's events
         eval/    episodes.csv, summary.json, summary.md    (`corl-inspect evaluate`, atomically)
         report/  report.md and figures                     (`corl-inspect report`)
@@ -31,7 +31,7 @@ from typing import Any, Iterable
 
 import yaml
 
-from corl_inspect.checkpoint_files import (MODULE_FILES, MODULE_PATH, check_checkpoint, checkpoint_index,
+from corl_inspect.saved_state import (MODULE_FILES, MODULE_PATH, check_checkpoint, checkpoint_index,
                                            read_checkpoint_mark, read_trainer_state)
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment

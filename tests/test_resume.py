@@ -16,7 +16,7 @@ import pytest
 from corl_inspect import load_experiment
 from corl_inspect.errors import ExperimentError
 from corl_inspect.run_folder import TRAIN_LOG, RunFolder
-from corl_inspect.checkpoint_files import CHECKPOINT_MARK_FILE, MODULE_PATH, checkpoint_index, read_checkpoint_mark
+from corl_inspect.saved_state import CHECKPOINT_MARK_FILE, MODULE_PATH, checkpoint_index, read_checkpoint_mark
 from corl_inspect.files import read_csv
 from corl_inspect.training.resume import differing_keys, plan_resume
 from tests.conftest import EXPERIMENTS, ROOT

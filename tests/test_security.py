@@ -131,7 +131,7 @@ def _booby_trap(checkpoint: Path, marker: Path) -> None:
         def __reduce__(self):
             return (Path.write_text, (marker, "unpickled"))
 
-    from corl_inspect.checkpoint_files import MODULE_PATH
+    from corl_inspect.saved_state import MODULE_PATH
 
     (checkpoint / MODULE_PATH / "module_state.pkl").write_bytes(pickle.dumps(Trap()))
 
@@ -147,7 +147,7 @@ def test_a_damaged_run_folder_is_refused_before_anything_is_unpickled(smoke_run,
     from corl_inspect.evaluation.evaluate import evaluate_run
     from corl_inspect.evaluation.export import export_run
     from corl_inspect.run_folder import RunFolder
-    from corl_inspect.checkpoint_files import MODULE_PATH, RLLIB_CHECKPOINT_FILE
+    from corl_inspect.saved_state import MODULE_PATH, RLLIB_CHECKPOINT_FILE
 
     run_dir = _copy_run(smoke_run, tmp_path)
     seed = RunFolder(run_dir).seeds()[0]

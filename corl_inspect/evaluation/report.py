@@ -10,7 +10,7 @@ from corl_inspect.evaluation.summary import summary_body
 from corl_inspect.evaluation.plots import plot_curves
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_SOURCES, REPORT_DIR, REPORT_FILE, LoadPlan, RunFolder, SeedFolder
-from corl_inspect.checkpoint_files import check_checkpoint
+from corl_inspect.saved_state import check_checkpoint
 
 
 def write_report(run_dir: Path, reps: int = 1000, printer: Callable[[str], None] = print,

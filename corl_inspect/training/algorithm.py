@@ -22,7 +22,7 @@ from ray.rllib.core import DEFAULT_MODULE_ID
 from corl_inspect.load import evaluation_experiment
 from corl_inspect.policy import deterministic_policy
 from corl_inspect.rollout import first_episodes
-from corl_inspect.checkpoint_files import checkpoint_index, read_trainer_state, write_trainer_state
+from corl_inspect.saved_state import checkpoint_index, read_trainer_state, write_trainer_state
 from corl_inspect.training import rllib_env, sampling_state
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 

@@ -15,7 +15,7 @@ from ray import tune
 
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_HEAD, SeedFolder, progress_columns, seed_dir_name
-from corl_inspect.checkpoint_files import read_trainer_state, write_checkpoint_mark
+from corl_inspect.saved_state import read_trainer_state, write_checkpoint_mark
 from corl_inspect.run_info import run_info
 from corl_inspect.training.rllib_env import CONTINUE_FROM, trial_key
 from corl_inspect.training.status import LiveView

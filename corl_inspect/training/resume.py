@@ -15,7 +15,7 @@ from typing import Any
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import RunFolder, SeedFolder, seed_dir_name
-from corl_inspect.checkpoint_files import SAMPLING_STATE_FILE
+from corl_inspect.saved_state import SAMPLING_STATE_FILE
 from corl_inspect.yaml_loader import leaf_paths
 
 # what may change between the run folder's experiment and the resumed one

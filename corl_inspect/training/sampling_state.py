@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from corl_inspect.checkpoint_files import SAMPLING_STATE_FILE
+from corl_inspect.saved_state import SAMPLING_STATE_FILE
 
 # the SingleAgentEnvRunner's fields that carry sampling from one `sample()` call to the next
 RUNNER_FIELDS = ("_needs_initial_reset", "_ongoing_episodes", "_ongoing_episodes_for_metrics",

@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, SEED_PREFIX, TRAIN_LOG, LoadPlan, RunFolder, seed_dir_name
-from corl_inspect.checkpoint_files import check_checkpoint
+from corl_inspect.saved_state import check_checkpoint
 from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
 from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
