@@ -15,6 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from corl_inspect.errors import ExperimentError, key_path
+from corl_inspect.parameter_errors import parameter_error
 from corl_inspect.plugin import ParameterError, Params, Plugin
 from corl_inspect.registry import Registry
 from corl_inspect.schema import (
@@ -151,20 +152,9 @@ class Experiment:
         return _plain(value)
 
     def parameter_error(self, component: "Component", exc: ParameterError, during: str) -> ExperimentError:
-        """A plugin's `ParameterError` about its parameter `exc.param` (its own, or another
-        component's full path) as the one error naming the key and the file that set it, with
-        the value and file of each parameter the problem `weighs`."""
-        def loc_of(param: str) -> list:
-            return param.split(".") if param.startswith("env.") else [*component.path.split("."), *param.split(".")]
-
-        loc = loc_of(exc.param)
-        problem = f"{component.plugin.name} {during}: {exc.problem}"
-        if exc.weighs:
-            problem += "; it weighs " + ", ".join(
-                f"{key_path(loc_of(w))} = {self.value_at(loc_of(w))!r} ({origin_of(self.origins, tuple(loc_of(w)))})"
-                for w in exc.weighs)
-        given = exc.given if exc.given is not None else self.value_at(loc)
-        return self.error(loc, problem, **({"given": given} if given is not None else {}), allowed=exc.allowed)
+        """A plugin's `ParameterError` while it is built, values as this file gives them."""
+        return parameter_error(exc, component.path, component.plugin.name, during, self.origins,
+                               lambda loc: self.value_at(loc))
 
     def to_plain(self) -> dict[str, Any]:
         """The resolved experiment as plain dicts and lists (what `read_experiment` accepts)."""

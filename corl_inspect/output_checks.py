@@ -14,8 +14,7 @@ from typing import Iterable, Mapping
 import numpy as np
 from gymnasium import spaces
 
-from corl_inspect.errors import ExperimentError, PluginOutputError
-from corl_inspect.yaml_loader import origin_of
+from corl_inspect.errors import PluginOutputError
 
 CHECK_OUTPUTS = ("first", "always", "never")
 
@@ -24,12 +23,11 @@ class OutputChecks:
     """Which outputs to check now: every plugin's first (`first`), all (`always`) or none."""
 
     def __init__(self, mode: str, num_envs: int, files: Mapping[str, str | None] | None = None,
-                 expected: Iterable[str] = (), origins: Mapping[tuple, str] | None = None) -> None:
+                 expected: Iterable[str] = ()) -> None:
         if mode not in CHECK_OUTPUTS:
             raise ValueError(f"check_outputs must be one of {', '.join(CHECK_OUTPUTS)}, got {mode!r}")
         self.mode, self.num_envs = mode, num_envs
         self.files = dict(files or {})  # 'sensors.camera' -> the experiment file that configured it
-        self.origins = dict(origins or {})  # key path -> the file or override that gave it (the experiment's)
         self._done: set[str] = set()
         self._unseen = set(expected)  # `first`: the places whose first output is still to come
         # whether any output may still be checked: callers skip the calls (and their names) once not
@@ -92,21 +90,6 @@ class OutputChecks:
             if bad.size:
                 raise PluginOutputError(f"{self.named('rewards.' + key, plugins[key])} returned a non-finite "
                                         f"reward ({float(value[bad[0]])}) in copies {bad[:8].tolist()}")
-
-    def parameter_error(self, where: str, plugin: object, exc: Exception) -> ExperimentError:
-        """A plugin's `ParameterError` raised while it runs, as the error naming the file that
-        configured the component and the parameter's key."""
-        def full(param: str) -> str:
-            return param if param.startswith("env.") else f"env.{where}.{param}"
-
-        def origin(param: str) -> str | None:  # the file that set the key, else the component's
-            return origin_of(self.origins, tuple(full(param).split("."))) or self.files.get(where)
-
-        weighs = [f"{full(w)} ({origin(w)})" for w in exc.weighs]
-        problem = f"{getattr(plugin, 'name', type(plugin).__name__)}: {exc.problem}" + (
-            f"; it weighs {', '.join(weighs)}" if weighs else "")
-        return ExperimentError(problem, file=origin(exc.param), key=full(exc.param),
-                               **({"given": exc.given} if exc.given is not None else {}), allowed=exc.allowed)
 
     def named(self, where: str, plugin: object) -> str:
         """'experiments/x.yaml: env.sensors.camera (plugin 'inspection_camera')'."""

@@ -24,6 +24,7 @@ from pydantic import ValidationError
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
+from corl_inspect.parameter_errors import parameter_error
 from corl_inspect.plugin import ParameterError, Plugin, Signals, SignalSpaces, Simulator
 from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
 from corl_inspect.spaces import concat_boxes
@@ -64,7 +65,8 @@ class Pipeline:
         self.info_sources, self.signal_spaces, self.info_level = info, signal_spaces, info_level
         # each plugin's output against what it declares; `files`: 'sensors.camera' -> the file that configured it
         checked = ["simulator", *(f"{section}.{p.key}" for section, parts in sections.items() for p in parts)]
-        self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked, origins=origins)
+        self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked)
+        self._files, self._origins = dict(files or {}), dict(origins or {})  # for a plugin's ParameterError
         # what every step needs, computed once
         self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
         slices = [o.plugin.space() for o in self.observations]
@@ -159,7 +161,7 @@ class Pipeline:
             for a, s in zip(self.actuators, slices):
                 signals[a.key] = a.plugin.act(s)
         except ParameterError as exc:
-            raise self.checks.parameter_error(f"actuators.{a.key}", a.plugin, exc) from None
+            raise self._parameter_error(f"actuators.{a.key}", a.plugin, exc) from None
         if self.checks.pending:
             for a in self.actuators:
                 self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
@@ -184,7 +186,7 @@ class Pipeline:
                 try:
                     out = f.plugin.apply(signals)
                 except ParameterError as exc:
-                    raise self.checks.parameter_error(f"filters.{f.key}", f.plugin, exc) from None
+                    raise self._parameter_error(f"filters.{f.key}", f.plugin, exc) from None
                 if self.checks.pending:
                     self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
             signals[f.key] = out
@@ -209,7 +211,7 @@ class Pipeline:
             try:
                 signals[sensor.key] = sensor.plugin.measure(signals, started)
             except ParameterError as exc:
-                raise self.checks.parameter_error(f"sensors.{sensor.key}", sensor.plugin, exc) from None
+                raise self._parameter_error(f"sensors.{sensor.key}", sensor.plugin, exc) from None
             if self.checks.pending:
                 self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
                                    self.signal_spaces[sensor.key])
@@ -222,7 +224,7 @@ class Pipeline:
             try:
                 flag = d.plugin.check(signals)
             except ParameterError as exc:
-                raise self.checks.parameter_error(f"dones.{d.key}", d.plugin, exc) from None
+                raise self._parameter_error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
             flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
@@ -236,7 +238,7 @@ class Pipeline:
             try:
                 term = r.plugin.compute(signals, flags)
             except ParameterError as exc:
-                raise self.checks.parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
+                raise self._parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
             terms[r.key] = np.where(running, term, 0.0)
@@ -262,7 +264,7 @@ class Pipeline:
             for o in self.observations:
                 parts.append(o.plugin.observe(signals))
         except ParameterError as exc:
-            raise self.checks.parameter_error(f"observation.{o.key}", o.plugin, exc) from None
+            raise self._parameter_error(f"observation.{o.key}", o.plugin, exc) from None
         if self.checks.pending:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
@@ -308,6 +310,22 @@ class Pipeline:
         return info
 
     # --- run-time parameters ------------------------------------------------------------------
+    def _parameter_error(self, where: str, plugin: Plugin, exc: ParameterError) -> ExperimentError:
+        """A plugin's `ParameterError` while it runs, with the values the plugins hold now."""
+        return parameter_error(exc, f"env.{where}", plugin.name, "while running", self._origins,
+                               self._value_now, component_file=self._files.get(where))
+
+    def _value_now(self, loc: tuple) -> Any:
+        """The value a plugin holds now for the parameter at key path `loc`
+        ('env', SECTION, NAME, PARAM, ...); None where there is none."""
+        plugin = self._by_path.get(".".join(loc[1:3]))
+        if loc[:1] != ("env",) or len(loc) < 4 or plugin is None:
+            return None
+        value: Any = plugin.params
+        for part in loc[3:]:
+            value = value.get(part) if isinstance(value, Mapping) else getattr(value, part, None)
+        return value
+
     def _find(self, path: str) -> tuple[Plugin, str, str]:
         section, key, param = split_parameter_path(path)
         plugin = self._by_path.get(f"{section}.{key}")

@@ -65,7 +65,7 @@ class PickyParams(Params):
 class Picky(Reward):
     name = "picky"
     Params = PickyParams
-    tunable = ("weight",)
+    tunable = ("weight", "limit")
 
     def __init__(self, params, context):
         super().__init__(params, context)
@@ -77,7 +77,7 @@ class Picky(Reward):
     def compute(self, signals, dones):
         if self.params.weight < 0:
             raise ParameterError("a negative weight pays for nothing", "weight", given=self.params.weight,
-                                 allowed="0 or more")
+                                 allowed="0 or more", weighs=("limit",))
         return np.full(self.num_envs, self.params.weight)
 
 PLUGINS = (Picky,)
@@ -102,8 +102,11 @@ def test_a_plugins_parameter_error_names_the_file_and_key_at_build_and_while_it_
     env = make_env(load_experiment(path), num_envs=2, seed=0)
     env.reset(seed=0)
     env.set_parameter("env.rewards.picky.weight", -1.0)  # as a curriculum would
+    env.set_parameter("env.rewards.picky.limit", 25.0)
     with pytest.raises(ExperimentError) as info:
         env.step(np.zeros((2, 3)))
     err = info.value
     assert err.file == str(path) and err.key == "env.rewards.picky.weight" and err.given == -1.0, str(err)
-    assert "a negative weight pays for nothing" in str(err)
+    assert "picky while running: a negative weight pays for nothing" in str(err)
+    # what it weighs, named the same way as at build time, with the value the plugin holds now
+    assert f"it weighs env.rewards.picky.limit = 25.0 ({path})" in str(err), str(err)
