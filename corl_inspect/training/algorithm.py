@@ -45,6 +45,7 @@ class ExperimentPPO(PPO):
         self.experiment = rllib_env.experiment_of(config.env_config)
         self.evaluation_experiment = evaluation_experiment(self.experiment) if self.experiment.training else None
         self._steps_before = 0  # env steps sampled before the current iteration
+        self._not_bit_for_bit = ""  # after a resume that could not put the sampling state back: why
         self._reached_bar = False  # an in-training evaluation met training.stop_when
         super().setup(config)
         start = config.env_config.get(rllib_env.CONTINUE_FROM, {}).get(str(config.seed))
@@ -87,6 +88,8 @@ class ExperimentPPO(PPO):
         if cap is not None:
             result["log_std_cap"] = cap
         result["node"] = self.node  # where this iteration ran
+        if self._not_bit_for_bit:  # the first iteration after a resume that could not be exact
+            result["resumed_not_bit_for_bit"], self._not_bit_for_bit = self._not_bit_for_bit, ""
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()
@@ -136,7 +139,8 @@ class ExperimentPPO(PPO):
         if self._storage is not None and re.fullmatch(r"checkpoint_\d+", Path(checkpoint_dir).name):
             self._storage.current_checkpoint_index = max(self._storage.current_checkpoint_index,
                                                          checkpoint_index(Path(checkpoint_dir)))
-        sampling_state.load(self, checkpoint_dir)  # before the curricula push to its envs
+        # before the curricula push to its envs; why not, where it cannot (said in train.log)
+        self._not_bit_for_bit = sampling_state.load(self, checkpoint_dir)
         state = read_trainer_state(checkpoint_dir)
         if state:
             self._steps_before = int(state.get("steps_before", 0))

@@ -124,8 +124,10 @@ class RunRecorder(tune.Callback):
             self._close_board(trial)  # and TensorBoard forgets what was trained past the restart
             self._boards[trial.trial_id] = self._open_board(trial, purge_step=int(line["env_steps"] or 0))
             # which process to look at (py-spy, top, kill) for this session of the seed
+            why = result.get("resumed_not_bit_for_bit")
             self._log(f"{self.label(trial)}: trains in process {result.get('pid', '?')} on "
-                      f"{result.get('hostname', '?')} ({result.get('node_ip', '?')})")
+                      f"{result.get('hostname', '?')} ({result.get('node_ip', '?')})"
+                      + (f"; resumed from the weights, not bit for bit: {why}" if why else ""))
         folder.append_progress(self.names, line)
         self._board(trial, line)
         self._log(self._line(trial, line))

@@ -9,11 +9,21 @@ again: a run of the same recipe, not the bits of a run never stopped. `save` pic
 `sampling_state.pkl` beside RLlib's files; `load` puts them back. Only where sampling runs in the
 trial's own process (`algorithm.num_env_runners: 0`, the default): remote env runners live in
 other processes, and a resume of such a run goes on from the weights as before.
+
+The copies are pickled objects of the code that wrote them: unpickled by other code (a plugin
+that gained a field since) they would break or, worse, run half-old. So the file opens with a
+fingerprint of that code (every source file of the framework and of the env's plugins'
+packages), and `load` puts nothing back where the code differs now (or, for a file from before
+the fingerprint, where any plugin's fields differ from a freshly built one's): the resume then
+goes on from the weights, and says why in the seed's first line of `train.log`.
 """
 from __future__ import annotations
 
+import hashlib
+import inspect
 import pickle
 import random
+import sys
 import warnings
 from pathlib import Path
 from typing import Any
@@ -21,6 +31,7 @@ from typing import Any
 import numpy as np
 import torch
 
+import corl_inspect
 from corl_inspect.saved_state import SAMPLING_STATE_FILE
 
 # the SingleAgentEnvRunner's fields that carry sampling from one `sample()` call to the next
@@ -50,7 +61,8 @@ def save(algorithm, checkpoint_dir: str | Path) -> bool:
         "torch": torch.get_rng_state(),
     }
     try:
-        data = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        header = {"code": code_fingerprint(runner.env.unwrapped.pipeline)}
+        data = pickle.dumps(header, protocol=pickle.HIGHEST_PROTOCOL) + pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError) as e:  # a plugin holding what cannot pickle
         warnings.warn(f"the sampling state does not pickle ({e}): a resume from {checkpoint_dir} goes on from "
                       f"the weights, optimiser and curricula, not bit for bit", stacklevel=2)
@@ -62,17 +74,26 @@ def save(algorithm, checkpoint_dir: str | Path) -> bool:
     return True
 
 
-def load(algorithm, checkpoint_dir: str | Path) -> bool:
-    """Put back what `save` wrote; False where the checkpoint has none (one from before this
-    file existed, or from remote sampling) or sampling is remote now: the resume then goes on
-    from RLlib's state alone."""
+def load(algorithm, checkpoint_dir: str | Path) -> str:
+    """Put back what `save` wrote; "" where it did, else why not (the resume then goes on from
+    RLlib's state alone): the checkpoint has none (older, or sampled remotely), sampling is
+    remote now, another number of copies, or the state was written by other code."""
     path = Path(checkpoint_dir) / SAMPLING_STATE_FILE
     runner = local_runner(algorithm)
     if runner is None or not path.is_file():
-        return False
-    state = pickle.loads(path.read_bytes())
-    if runner.env is None or state["env"]["num_envs"] != runner.num_envs:
-        return False  # another number of copies: nothing to go on from
+        return "the checkpoint holds no sampling state (older, or sampled by remote env runners)"
+    if runner.env is None:
+        return "this process samples in remote env runners"
+    fresh = runner.env.unwrapped.pipeline
+    with path.open("rb") as f:
+        first = pickle.load(f)
+        header, state = (first, pickle.load(f)) if "code" in first else ({}, first)  # older: no header
+    if state["env"]["num_envs"] != runner.num_envs:
+        return f"its state is of {state['env']['num_envs']} copies, this env has {runner.num_envs}"
+    if header and header["code"] != code_fingerprint(fresh):
+        return "the code changed since its sampling state was written (framework or plugin sources)"
+    if not header and fields_of(state["env"]["pipeline"]) != fields_of(fresh):
+        return "its sampling state was written by other code (a plugin's fields differ)"
     runner.env.unwrapped.restore(state["env"])
     for name, value in state["runner"].items():
         setattr(runner, name, value)
@@ -80,4 +101,35 @@ def load(algorithm, checkpoint_dir: str | Path) -> bool:
     np.random.set_state(state["numpy"])
     random.setstate(state["python"])
     torch.set_rng_state(state["torch"])
-    return True
+    return ""
+
+
+def plugins_of(pipeline) -> dict[str, Any]:
+    """The pipeline's plugins by place: 'simulator', 'filters.rta', ..."""
+    return {"simulator": pipeline.simulator, **pipeline._by_path}
+
+
+def code_fingerprint(pipeline) -> str:
+    """sha256 over every source file of the framework and of the package (or lone file) of
+    each of the pipeline's plugins, named relative to its root (so a moved clone keeps it)."""
+    roots = {Path(corl_inspect.__file__).parent}
+    for plugin in plugins_of(pipeline).values():
+        module = sys.modules[type(plugin).__module__]
+        source = Path(inspect.getfile(module)).resolve()
+        package = module.__name__.split(".")[0]
+        top = sys.modules.get(package)
+        roots.add(Path(top.__file__).resolve().parent if "." in module.__name__ and top and top.__file__ else source)
+    digest = hashlib.sha256()
+    for root in sorted(roots):
+        files = sorted(root.rglob("*.py")) if root.is_dir() else [root]
+        for file in files:
+            digest.update(f"{root.name}/{file.relative_to(root) if root.is_dir() else ''}\0".encode())
+            digest.update(file.read_bytes())
+    return digest.hexdigest()
+
+
+def fields_of(pipeline) -> dict[str, tuple]:
+    """Each plugin's attribute names and parameter fields: what an unpickled plugin of other
+    code would lack or carry over."""
+    return {where: (sorted(getattr(p, '__dict__', {})), sorted(type(p.params).model_fields) if hasattr(p, "params") else [])
+            for where, p in plugins_of(pipeline).items()} | {"pipeline": (sorted(vars(pipeline)), [])}
