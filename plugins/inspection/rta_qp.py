@@ -18,10 +18,16 @@ solver (Clarabel).
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
 FEASIBLE_TOL = 1e-10  # N: how far a candidate may sit outside a constraint (rows have unit normals)
+
+# the work arrays of one row's solve, allocated once per call of `_solve_rows` (numba would
+# otherwise allocate them per candidate face: most of the time of an infeasible row)
+_Scratch = namedtuple("_Scratch", "rows everything active idx u q line best_d")
 
 
 @njit(cache=True, nogil=True)
@@ -88,14 +94,16 @@ def _onto_planes(target, a, c, idx, k, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _solve_working_set(target, a, c, centre, radius, rows, use_ball, best):  # pragma: no cover - compiled
+def _solve_working_set(target, a, c, centre, radius, rows, use_ball, best, scratch):  # pragma: no cover - compiled
     """The exact optimum over the constraints in the working set (`rows`, `use_ball`) into `best`;
-    False if no candidate meets them."""
-    best_d = np.array([np.inf])
-    active = np.flatnonzero(rows)
-    m = active.size
-    idx = np.empty(3, dtype=np.int64)
-    u = np.empty(3)
+    False if no candidate meets them. `scratch`: the row's work arrays (`_Scratch`), reused."""
+    best_d, active, idx, u = scratch.best_d, scratch.active, scratch.idx, scratch.u
+    best_d[0] = np.inf
+    m = 0
+    for i in range(rows.size):
+        if rows[i]:
+            active[m] = i
+            m += 1
     _offer(target, target, a, c, centre, radius, rows, use_ball, best, best_d)
     for i in range(m):  # planes: one, two, three at a time
         idx[0] = active[i]
@@ -110,16 +118,14 @@ def _solve_working_set(target, a, c, centre, radius, rows, use_ball, best):  # p
                 if _onto_planes(target, a, c, idx, 3, u):
                     _offer(u, target, a, c, centre, radius, rows, use_ball, best, best_d)
     if use_ball:
-        _ball_candidates(target, a, c, centre, radius, rows, active, best, best_d)
+        _ball_candidates(target, a, c, centre, radius, rows, active[:m], best, best_d, scratch)
     return best_d[0] < np.inf
 
 
 @njit(cache=True, nogil=True)
-def _ball_candidates(target, a, c, centre, radius, rows, active, best, best_d):  # pragma: no cover - compiled
+def _ball_candidates(target, a, c, centre, radius, rows, active, best, best_d, scratch):  # pragma: no cover - compiled
     m = active.size
-    u = np.empty(3)
-    q = np.empty(3)
-    idx = np.empty(3, dtype=np.int64)
+    u, q, idx, line = scratch.u, scratch.q, scratch.idx, scratch.line
     _to_sphere(target, centre, radius, u)  # the sphere alone
     _offer(u, target, a, c, centre, radius, rows, True, best, best_d)
     for i in range(m):  # the circle where the sphere meets one plane: nearest point to the projection
@@ -140,30 +146,34 @@ def _ball_candidates(target, a, c, centre, radius, rows, active, best, best_d): 
             if r2 < 0.0:
                 continue
             n0, n1 = a[idx[0]], a[idx[1]]
-            line = np.array([n0[1] * n1[2] - n0[2] * n1[1], n0[2] * n1[0] - n0[0] * n1[2], n0[0] * n1[1] - n0[1] * n1[0]])
-            line /= np.sqrt(line[0] ** 2 + line[1] ** 2 + line[2] ** 2)
+            line[0] = n0[1] * n1[2] - n0[2] * n1[1]
+            line[1] = n0[2] * n1[0] - n0[0] * n1[2]
+            line[2] = n0[0] * n1[1] - n0[1] * n1[0]
+            norm = np.sqrt(line[0] ** 2 + line[1] ** 2 + line[2] ** 2)
+            for d in range(3):
+                line[d] /= norm
             for sign in (-1.0, 1.0):
-                u[:] = q + sign * np.sqrt(r2) * line
+                for d in range(3):
+                    u[d] = q[d] + sign * np.sqrt(r2) * line[d]
                 _offer(u, target, a, c, centre, radius, rows, True, best, best_d)
 
 
 @njit(cache=True, nogil=True)
 def _to_sphere(point, centre, radius, out):  # pragma: no cover - compiled
     """The point of the sphere nearest to `point` (any point of it if `point` is its centre)."""
-    d = point - centre
-    norm = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    d0, d1, d2 = point[0] - centre[0], point[1] - centre[1], point[2] - centre[2]
+    norm = np.sqrt(d0 ** 2 + d1 ** 2 + d2 ** 2)
     if norm < 1e-300:
-        out[:] = centre
-        out[0] += radius
+        out[0], out[1], out[2] = centre[0] + radius, centre[1], centre[2]
     else:
-        out[:] = centre + d * (radius / norm)
+        f = radius / norm
+        out[0], out[1], out[2] = centre[0] + d0 * f, centre[1] + d1 * f, centre[2] + d2 * f
 
 
 @njit(cache=True, nogil=True)
-def _solve_row(target, a, c, centre, radius, out):  # pragma: no cover - compiled
+def _solve_row(target, a, c, centre, radius, out, scratch):  # pragma: no cover - compiled
     m = a.shape[0]
-    rows = np.zeros(m, dtype=np.bool_)
-    everything = np.ones(m, dtype=np.bool_)
+    rows, everything = scratch.rows, scratch.everything
     if _meets(target, a, c, centre, radius, everything, True):
         out[:] = target
         return 1  # unchanged
@@ -173,7 +183,7 @@ def _solve_row(target, a, c, centre, radius, out):  # pragma: no cover - compile
     d = np.sqrt((target[0] - centre[0]) ** 2 + (target[1] - centre[1]) ** 2 + (target[2] - centre[2]) ** 2)
     use_ball = d > radius + FEASIBLE_TOL
     for _ in range(m + 2):
-        if not _solve_working_set(target, a, c, centre, radius, rows, use_ball, out):
+        if not _solve_working_set(target, a, c, centre, radius, rows, use_ball, out, scratch):
             return -1  # the constraints leave no command
         grew = False
         for i in range(m):
@@ -192,8 +202,11 @@ def _solve_row(target, a, c, centre, radius, out):  # pragma: no cover - compile
 
 @njit(cache=True, nogil=True)
 def _solve_rows(targets, a, c, centres, radii, out, status):  # pragma: no cover - compiled
+    m = a.shape[1]
+    scratch = _Scratch(np.zeros(m, dtype=np.bool_), np.ones(m, dtype=np.bool_), np.empty(m, dtype=np.int64),
+                       np.empty(3, dtype=np.int64), np.empty(3), np.empty(3), np.empty(3), np.empty(1))
     for e in range(targets.shape[0]):
-        status[e] = _solve_row(targets[e], a[e], c[e], centres[e], radii[e], out[e])
+        status[e] = _solve_row(targets[e], a[e], c[e], centres[e], radii[e], out[e], scratch)
 
 
 def nearest_allowed(desired: np.ndarray, a: np.ndarray, c: np.ndarray, centre: np.ndarray, radius: np.ndarray):
