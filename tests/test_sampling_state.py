@@ -44,6 +44,15 @@ def _steps(env, n: int = 5) -> np.ndarray:
     return np.stack([env.step(rng.uniform(-1, 1, (env.num_envs, 3)))[0] for _ in range(n)])
 
 
+def _written_mid_episode(tmp_path):
+    """An env 20 steps in, its sampling state saved: (env, the file's header, its state)."""
+    written, env = _algorithm()
+    _steps(env, 20)
+    sampling_state.save(written, tmp_path)
+    with (tmp_path / SAMPLING_STATE_FILE).open("rb") as f:
+        return env, pickle.load(f), pickle.load(f)
+
+
 def test_the_same_code_goes_on_bit_for_bit(tmp_path):
     written, env = _algorithm()
     _steps(env, 20)  # mid-episode
@@ -56,12 +65,9 @@ def test_the_same_code_goes_on_bit_for_bit(tmp_path):
 
 
 def test_a_state_from_other_code_is_not_put_back_and_says_why(tmp_path):
-    written, env = _algorithm()
-    _steps(env, 20)
-    sampling_state.save(written, tmp_path)
+    env, header, state = _written_mid_episode(tmp_path)
+    assert len(header["code"]) == 64
     path = tmp_path / SAMPLING_STATE_FILE
-    with path.open("rb") as f:
-        header, state = pickle.load(f), pickle.load(f)
     path.write_bytes(pickle.dumps({"code": "0" * 64}) + pickle.dumps(state))  # written by other sources
     loaded, fresh = _algorithm(seed=5)
     before = _algorithm(seed=5)[1]
@@ -73,13 +79,8 @@ def test_a_state_from_other_code_is_not_put_back_and_says_why(tmp_path):
 
 
 def test_an_older_state_without_a_fingerprint_is_put_back_only_where_every_field_matches(tmp_path):
-    written, env = _algorithm()
-    _steps(env, 20)
-    sampling_state.save(written, tmp_path)
+    env, _, state = _written_mid_episode(tmp_path)
     path = tmp_path / SAMPLING_STATE_FILE
-    with path.open("rb") as f:
-        pickle.load(f)
-        state = pickle.load(f)
     path.write_bytes(pickle.dumps(state))  # the format before the fingerprint: the state alone
     expected = _steps(env)
     loaded, _ = _algorithm(seed=5)
