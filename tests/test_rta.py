@@ -37,6 +37,16 @@ def test_the_constants_of_the_paper_certify_the_safe_set(model):
     assert (model.crash_radius, model.lost_radius, model.max_thrust) == (R_CRASH, R_LOST, U_MAX)  # from the file
 
 
+def test_the_speed_limit_grows_by_2n_of_the_simulator_unless_the_file_says_otherwise(model):
+    """v1 is not a second copy of the mean motion in the file: 2n of the simulator it guards,
+    following a changed n; an explicit `speed_limit.per_distance` is the filter's own constant."""
+    assert model.speed_per_distance == 2 * 0.001027 == V1
+    faster = make_env(load_experiment(RTA, ["env.simulator.mean_motion=0.0011"])).pipeline.filters[0].plugin.model
+    assert faster.speed_per_distance == 2 * 0.0011
+    own = make_env(load_experiment(RTA, ["env.filters.rta.speed_limit.per_distance=0.003"])).pipeline.filters[0].plugin
+    assert own.model.speed_per_distance == 0.003
+
+
 def test_from_every_safe_state_the_backup_meets_every_constraint_and_stays_safe(model):
     """The invariance argument, checked on 300,000 states crowded at the walls of the safe set."""
     rng = np.random.default_rng(1)

@@ -26,3 +26,4 @@ class GuardedPlant(SphericalChief, Protocol):
 
     state_matrix: np.ndarray  # (6, 6)
     input_matrix: np.ndarray  # (6, 3)
+    mean_motion: float  # n of the chief's orbit, rad/s (the reference's speed limit grows by 2n per m)

@@ -27,7 +27,9 @@ from plugins.inspection.rta_rows_kernel import constraint_rows_compiled
 
 class SpeedLimit(Params):
     base: float = Field(gt=0, description="v0, m/s: the speed allowed at the chief's centre")
-    per_distance: float = Field(ge=0, description="v1, 1/s: speed allowed per m of distance (2n in the reference)")
+    per_distance: float | None = Field(None, ge=0, description=(
+        "v1, 1/s: speed allowed per m of distance; omitted: 2n, from the simulator's mean motion "
+        "(the reference's choice, so not a second copy of n in the file)"))
 
 
 class RtaParams(Params):
@@ -89,13 +91,14 @@ class InspectionRta(Filter):
             np.ascontiguousarray(sim.state_matrix, dtype=float), np.ascontiguousarray(sim.input_matrix, dtype=float),
             self.max_thrust,
             crash_radius=float(sim.chief_radius) + crash.buffer, lost_radius=lost.max_distance,
-            speed_base=params.speed_limit.base, speed_per_distance=params.speed_limit.per_distance,
+            speed_base=params.speed_limit.base, speed_per_distance=self.speed_per_distance(params, sim),
             brake_margin=params.brake_margin, rest_margin=params.rest_margin)
         failed = {name: c for name, c in self.model.certificate_conditions().items() if not c[0] >= 0}
         if failed:
             text = "; ".join(f"{name.split(': ', 1)[1]} (short by {-margin:.4g})" for name, (margin, _) in failed.items())
             params_of = {"brake_margin": "brake_margin", "rest_margin": "rest_margin", "speed_base": "speed_limit.base",
-                         "speed_per_distance": "speed_limit.per_distance", "crash_radius": f"env.dones.{params.crash}.buffer",
+                         "speed_per_distance": "speed_limit.per_distance" if params.speed_limit.per_distance
+                         is not None else "env.simulator.mean_motion", "crash_radius": f"env.dones.{params.crash}.buffer",
                          "lost_radius": f"env.dones.{params.lost}.max_distance"}
             weighed = [params_of[f] for _, fields in failed.values() for f in fields]
             first, *others = dict.fromkeys(weighed)  # in order, once each
@@ -107,6 +110,12 @@ class InspectionRta(Filter):
         self._space = spaces.Box(-self.max_thrust, self.max_thrust, (3,), np.float64)
         self._episodes = np.zeros(context.num_envs, dtype=np.int64)  # episodes begun per copy
         self._shadow = np.zeros(context.num_envs, dtype=bool)  # this episode flown in shadow mode (decided at its start)
+
+    @staticmethod
+    def speed_per_distance(params: RtaParams, sim: GuardedPlant) -> float:
+        """v1, 1/s: the file's `speed_limit.per_distance`, else 2n of the plant."""
+        given = params.speed_limit.per_distance
+        return float(given) if given is not None else 2.0 * float(sim.mean_motion)
 
     @staticmethod
     def _done(context: BuildContext, plugin: str, key: str):

@@ -66,6 +66,7 @@ class CWInspectionSimulator(Simulator):
         self.state_matrix, self.input_matrix = ad, bd  # the exact step, for plugins that predict it (RTA)
         self.points = deserno_points(params.num_points, params.chief_radius)
         self.chief_radius = params.chief_radius
+        self.mean_motion = params.mean_motion
         self.sun_distance = params.sun_distance
         self._x = np.zeros((e, 6))
         self._sun = np.zeros(e)
