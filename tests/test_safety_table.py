@@ -40,3 +40,19 @@ def test_a_summary_of_other_sizes_is_refused(table, tmp_path):
     _summary(tmp_path / "two_seeds", seeds=2)
     with pytest.raises(SystemExit, match="2 seeds x 100 episodes, not 10 x 100"):
         table.row("binary", "policy", "off", "two_seeds")
+
+
+def test_the_readme_table_pairs_each_recipe_with_and_without_the_filter(table, tmp_path):
+    """One row per recipe: the guarded summary's success, timeout and delta-V beside the
+    unguarded one's success, crash and lost; a pair with a summary missing says not yet run."""
+    _summary(tmp_path / "safety/tuned_binary_10_seeds_with_rta")
+    alone = tmp_path / "safety/tuned_binary_10_seeds"
+    alone.mkdir(parents=True)
+    (alone / "summary.json").write_text(json.dumps({
+        "seeds": list(range(10)), "episodes_per_seed": 100, "metrics": {"delta_v": {"iqm": 14.68, "ci95": [14.4, 15.0]}},
+        "outcome_rates": {"success": 0.925, "crash": 0.051, "lost": 0.021, "timeout": 0.003}}))
+    header, rule, *rows = table.readme_rows()
+    assert len(rows) == 6 and header.count("|") == rule.count("|") == 8
+    assert rows[0] == "| binary: `tuned_binary` | 97.6 % | 2.4 % | 9.61 | 92.5 % | 5.1 % | 2.1 % |"
+    assert rows[1].startswith("| binary: `tuned_binary_rta_penalty` (in the loop, -0.1 per N corrected) | not yet run |")
+    assert all(r.count("|") == 8 for r in rows)
