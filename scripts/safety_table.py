@@ -74,7 +74,7 @@ def readme_rows() -> list[str]:
     for model, rows in ROWS.items():
         for first, second in zip(rows[::2], rows[1::2]):
             on, off = (first, second) if first[1] != "off" else (second, first)
-            name = (first[0] if first[0] != "the same policies" else second[0]).replace("(trained without it)", "")
+            name = first[0] if first[0] != "the same policies" else second[0]
             guarded, alone = summary_of(on[2]), summary_of(off[2])
             if guarded is None or alone is None:
                 lines.append(f"| {model}: {name.strip()} | not yet run |" + " |" * 5)

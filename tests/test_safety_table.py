@@ -53,6 +53,16 @@ def test_the_readme_table_pairs_each_recipe_with_and_without_the_filter(table, t
         "outcome_rates": {"success": 0.925, "crash": 0.051, "lost": 0.021, "timeout": 0.003}}))
     header, rule, *rows = table.readme_rows()
     assert len(rows) == 6 and header.count("|") == rule.count("|") == 8
-    assert rows[0] == "| binary: `tuned_binary` | 97.6 % | 2.4 % | 9.61 | 92.5 % | 5.1 % | 2.1 % |"
+    assert rows[0] == "| binary: `tuned_binary` (trained without it) | 97.6 % | 2.4 % | 9.61 | 92.5 % | 5.1 % | 2.1 % |"
     assert rows[1].startswith("| binary: `tuned_binary_rta_penalty` (in the loop, -0.1 per N corrected) | not yet run |")
     assert all(r.count("|") == 8 for r in rows)
+
+
+def test_the_readme_shows_the_table_the_committed_summaries_give():
+    """The README's safety table is the script's output on results/, row for row (so a rerun
+    that changes a summary changes the README too, or this fails)."""
+    spec = importlib.util.spec_from_file_location("safety_table_real", ROOT / "scripts" / "safety_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    readme = (ROOT / "README.md").read_text()
+    assert "\n".join(module.readme_rows()) in readme
