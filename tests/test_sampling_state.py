@@ -48,7 +48,7 @@ def _written_mid_episode(tmp_path):
     """An env 20 steps in, its sampling state saved: (env, the file's header, its state)."""
     written, env = _algorithm()
     _steps(env, 20)
-    sampling_state.save(written, tmp_path)
+    sampling_state.save(written, tmp_path, sampling_state.code_of(written))
     with (tmp_path / SAMPLING_STATE_FILE).open("rb") as f:
         return env, pickle.load(f), pickle.load(f)
 
@@ -56,10 +56,10 @@ def _written_mid_episode(tmp_path):
 def test_the_same_code_goes_on_bit_for_bit(tmp_path):
     written, env = _algorithm()
     _steps(env, 20)  # mid-episode
-    assert sampling_state.save(written, tmp_path)
+    assert sampling_state.save(written, tmp_path, sampling_state.code_of(written))
     expected = _steps(env)
     loaded, fresh = _algorithm(seed=5)  # a new process: other starts
-    assert sampling_state.load(loaded, tmp_path) == ""
+    assert sampling_state.load(loaded, tmp_path, sampling_state.code_of(loaded)) == ""
     assert np.array_equal(_steps(loaded.env_runner.env.unwrapped), expected)
     assert loaded.env_runner._ongoing_episodes == ["episode under way"]
 
@@ -71,7 +71,7 @@ def test_a_state_from_other_code_is_not_put_back_and_says_why(tmp_path):
     path.write_bytes(pickle.dumps({"code": "0" * 64}) + pickle.dumps(state))  # written by other sources
     loaded, fresh = _algorithm(seed=5)
     before = _algorithm(seed=5)[1]
-    why = sampling_state.load(loaded, tmp_path)
+    why = sampling_state.load(loaded, tmp_path, sampling_state.code_of(loaded))
     assert "the code changed" in why
     # nothing was put back: the env goes on from its own fresh start
     assert loaded.env_runner.env.unwrapped is fresh and np.array_equal(_steps(fresh), _steps(before))
@@ -84,7 +84,7 @@ def test_an_older_state_without_a_fingerprint_is_put_back_only_where_every_field
     path.write_bytes(pickle.dumps(state))  # the format before the fingerprint: the state alone
     expected = _steps(env)
     loaded, _ = _algorithm(seed=5)
-    assert sampling_state.load(loaded, tmp_path) == ""
+    assert sampling_state.load(loaded, tmp_path, "") == ""
     assert np.array_equal(_steps(loaded.env_runner.env.unwrapped), expected)
 
     # a plugin written by code that did not have one of today's fields
@@ -92,13 +92,39 @@ def test_an_older_state_without_a_fingerprint_is_put_back_only_where_every_field
     del plugin.__dict__[next(iter(vars(plugin)))]
     path.write_bytes(pickle.dumps(state))
     loaded, fresh = _algorithm(seed=5)
-    assert "a plugin's fields differ" in sampling_state.load(loaded, tmp_path)
+    assert "a plugin's fields differ" in sampling_state.load(loaded, tmp_path, "")
     assert loaded.env_runner.env.unwrapped is fresh
 
 
 def test_a_checkpoint_without_sampling_state_says_so(tmp_path):
     loaded, _ = _algorithm()
-    assert "holds no sampling state" in sampling_state.load(loaded, tmp_path)
+    assert "holds no sampling state" in sampling_state.load(loaded, tmp_path, "")
+    loaded.config.num_env_runners = 2
+    assert "remote env runners" in sampling_state.load(loaded, tmp_path, "")
+
+
+def test_a_state_that_does_not_unpickle_in_this_code_says_so(tmp_path):
+    """A header of this code over a state that cannot be unpickled (a class since renamed):
+    a reason, not a crash of the resume."""
+    loaded, _ = _algorithm()
+    code = sampling_state.code_of(loaded)
+    (tmp_path / SAMPLING_STATE_FILE).write_bytes(pickle.dumps({"code": code}) + b"\x80\x05c__no_such_module__\nGone\n.")
+    assert "does not unpickle" in sampling_state.load(loaded, tmp_path, code)
+
+
+def test_the_code_is_the_one_taken_when_the_process_set_up_not_the_files_at_save(tmp_path):
+    """Sources edited while a seed trains (a plugin changed under a running study): its later
+    checkpoints carry the fingerprint of the code it runs, so a resume on the edited code refuses
+    them instead of unpickling old objects into new classes."""
+    plugin, path = _flat_experiment(tmp_path)
+    written = SimpleNamespace(config=SimpleNamespace(num_env_runners=0), env_runner=SimpleNamespace(
+        env=SimpleNamespace(unwrapped=make_env(load_experiment(path), num_envs=2, seed=0)), num_envs=2,
+        metrics=_Metrics()))
+    written.env_runner.env.unwrapped.reset(seed=0)
+    at_setup = sampling_state.code_of(written)
+    plugin.write_text(FLAT + "# edited while training\n")
+    sampling_state.save(written, tmp_path, at_setup)
+    assert "the code changed" in sampling_state.load(written, tmp_path, sampling_state.code_of(written))
 
 
 def test_the_fingerprint_follows_the_plugin_sources_not_the_parameters(tmp_path):
@@ -109,15 +135,22 @@ def test_the_fingerprint_follows_the_plugin_sources_not_the_parameters(tmp_path)
 
 def test_the_fingerprint_reads_a_plugin_files_source(tmp_path):
     """A plugin loaded from a file next to the experiment: an edit of that file is other code."""
+    plugin, path = _flat_experiment(tmp_path)
+    pipeline = make_env(load_experiment(path), num_envs=2, seed=0).pipeline
+    before = sampling_state.code_fingerprint(pipeline)
+    (tmp_path / ".#flat.py").symlink_to(tmp_path / "absent")  # an editor's lock file: a dangling link
+    assert sampling_state.code_fingerprint(pipeline) == before
+    plugin.write_text(FLAT + "# an edit\n")
+    assert sampling_state.code_fingerprint(pipeline) != before
+
+
+def _flat_experiment(tmp_path):
     plugin = tmp_path / "flat.py"
     plugin.write_text(FLAT)
     path = tmp_path / "flat.yaml"
     path.write_text(f"name: f\nextends: {SMOKE}\nplugins: [flat.py]\n"
                     "env:\n  rewards:\n    flat: {plugin: flat_reward}\n")
-    pipeline = make_env(load_experiment(path), num_envs=2, seed=0).pipeline
-    before = sampling_state.code_fingerprint(pipeline)
-    plugin.write_text(FLAT + "# an edit\n")
-    assert sampling_state.code_fingerprint(pipeline) != before
+    return plugin, path
 
 
 FLAT = '''

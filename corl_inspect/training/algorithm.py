@@ -48,6 +48,7 @@ class ExperimentPPO(PPO):
         self._not_bit_for_bit = ""  # after a resume that could not put the sampling state back: why
         self._reached_bar = False  # an in-training evaluation met training.stop_when
         super().setup(config)
+        self._code = sampling_state.code_of(self)  # the sources this process imported, for its sampling states
         start = config.env_config.get(rllib_env.CONTINUE_FROM, {}).get(str(config.seed))
         # a resumed sweep: this seed goes on from its newest complete checkpoint on disk. On a retry
         # (the process died) Tune restores the trial's newest checkpoint after this; the starting one
@@ -130,7 +131,7 @@ class ExperimentPPO(PPO):
         write_trainer_state(checkpoint_dir, {**self.curriculum.state(), "steps_before": self._steps_before,
                                              "iteration": self.iteration, "time_total_s": self._time_total,
                                              "reached_bar": self._reached_bar, "kl_coeffs": self.kl_coeffs()})
-        sampling_state.save(self, checkpoint_dir)  # the copies mid-episode and the random streams
+        sampling_state.save(self, checkpoint_dir, self._code)  # the copies mid-episode and the random streams
 
     def load_checkpoint(self, checkpoint_dir: str) -> None:
         super().load_checkpoint(checkpoint_dir)
@@ -140,7 +141,7 @@ class ExperimentPPO(PPO):
             self._storage.current_checkpoint_index = max(self._storage.current_checkpoint_index,
                                                          checkpoint_index(Path(checkpoint_dir)))
         # before the curricula push to its envs; why not, where it cannot (said in train.log)
-        self._not_bit_for_bit = sampling_state.load(self, checkpoint_dir)
+        self._not_bit_for_bit = sampling_state.load(self, checkpoint_dir, self._code)
         state = read_trainer_state(checkpoint_dir)
         if state:
             self._steps_before = int(state.get("steps_before", 0))

@@ -20,7 +20,6 @@ goes on from the weights, and says why in the seed's first line of `train.log`.
 from __future__ import annotations
 
 import hashlib
-import inspect
 import pickle
 import random
 import sys
@@ -46,9 +45,10 @@ def local_runner(algorithm) -> Any | None:
     return getattr(algorithm, "env_runner", None)
 
 
-def save(algorithm, checkpoint_dir: str | Path) -> bool:
-    """Write the local env runner's sampling state and the random streams; False (nothing
-    written) where sampling is remote."""
+def save(algorithm, checkpoint_dir: str | Path, code: str) -> bool:
+    """Write the local env runner's sampling state and the random streams, headed by `code`
+    (`code_fingerprint` of the code this process runs, taken when it built its env); False
+    (nothing written) where sampling is remote."""
     runner = local_runner(algorithm)
     if runner is None or runner.env is None:
         return False
@@ -61,8 +61,8 @@ def save(algorithm, checkpoint_dir: str | Path) -> bool:
         "torch": torch.get_rng_state(),
     }
     try:
-        header = {"code": code_fingerprint(runner.env.unwrapped.pipeline)}
-        data = pickle.dumps(header, protocol=pickle.HIGHEST_PROTOCOL) + pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        data = pickle.dumps({"code": code}, protocol=pickle.HIGHEST_PROTOCOL) + pickle.dumps(
+            state, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError) as e:  # a plugin holding what cannot pickle
         warnings.warn(f"the sampling state does not pickle ({e}): a resume from {checkpoint_dir} goes on from "
                       f"the weights, optimiser and curricula, not bit for bit", stacklevel=2)
@@ -74,26 +74,33 @@ def save(algorithm, checkpoint_dir: str | Path) -> bool:
     return True
 
 
-def load(algorithm, checkpoint_dir: str | Path) -> str:
-    """Put back what `save` wrote; "" where it did, else why not (the resume then goes on from
-    RLlib's state alone): the checkpoint has none (older, or sampled remotely), sampling is
-    remote now, another number of copies, or the state was written by other code."""
+def load(algorithm, checkpoint_dir: str | Path, code: str) -> str:
+    """Put back what `save` wrote, where it was written by `code` (this process's
+    `code_fingerprint`); "" where it did, else why not (the resume then goes on from RLlib's
+    state alone): sampling is remote now, the checkpoint has none (older, or sampled remotely),
+    the state was written by other code, or another number of copies."""
     path = Path(checkpoint_dir) / SAMPLING_STATE_FILE
     runner = local_runner(algorithm)
-    if runner is None or not path.is_file():
-        return "the checkpoint holds no sampling state (older, or sampled by remote env runners)"
-    if runner.env is None:
+    if runner is None or runner.env is None:
         return "this process samples in remote env runners"
+    if not path.is_file():
+        return "the checkpoint holds no sampling state (older, or sampled by remote env runners)"
     fresh = runner.env.unwrapped.pipeline
     with path.open("rb") as f:
-        first = pickle.load(f)
-        header, state = (first, pickle.load(f)) if "code" in first else ({}, first)  # older: no header
+        try:
+            first = pickle.load(f)  # the header: plain data, or (older files) the state itself
+            if isinstance(first, dict) and "code" in first:
+                if first["code"] != code:
+                    return "the code changed since its sampling state was written (framework or plugin sources)"
+                state = pickle.load(f)
+            else:
+                state = first
+        except (AttributeError, ImportError, EOFError, TypeError, ValueError, pickle.UnpicklingError) as e:
+            return f"its sampling state does not unpickle in this code ({type(e).__name__}: {e})"
+    if "code" not in first and fields_of(state["env"]["pipeline"]) != fields_of(fresh):
+        return "its sampling state was written by other code (a plugin's fields differ)"
     if state["env"]["num_envs"] != runner.num_envs:
         return f"its state is of {state['env']['num_envs']} copies, this env has {runner.num_envs}"
-    if header and header["code"] != code_fingerprint(fresh):
-        return "the code changed since its sampling state was written (framework or plugin sources)"
-    if not header and fields_of(state["env"]["pipeline"]) != fields_of(fresh):
-        return "its sampling state was written by other code (a plugin's fields differ)"
     runner.env.unwrapped.restore(state["env"])
     for name, value in state["runner"].items():
         setattr(runner, name, value)
@@ -109,27 +116,49 @@ def plugins_of(pipeline) -> dict[str, Any]:
     return {"simulator": pipeline.simulator, **pipeline._by_path}
 
 
-def code_fingerprint(pipeline) -> str:
-    """sha256 over every source file of the framework and of the package (or lone file) of
-    each of the pipeline's plugins, named relative to its root (so a moved clone keeps it)."""
-    roots = {Path(corl_inspect.__file__).parent}
+def code_of(algorithm) -> str:
+    """`code_fingerprint` of the local env runner's env ("" where sampling is remote): taken
+    once, when the algorithm is set up, so that it is the code this process imported, not what
+    the files hold by the time a checkpoint is written."""
+    runner = local_runner(algorithm)
+    return code_fingerprint(runner.env.unwrapped.pipeline) if runner is not None and runner.env is not None else ""
+
+
+def source_roots(pipeline) -> list[tuple[Path, bool]]:
+    """(folder, recursive) of the framework and of each plugin: its top-level package, or the
+    folder of a plugin file loaded by path; resolved, in a fixed order."""
+    roots = {(Path(corl_inspect.__file__).resolve().parent, True)}
     for plugin in plugins_of(pipeline).values():
-        module = sys.modules[type(plugin).__module__]
-        source = Path(inspect.getfile(module)).resolve()
-        package = module.__name__.split(".")[0]
-        top = sys.modules.get(package)
-        roots.add(Path(top.__file__).resolve().parent if "." in module.__name__ and top and top.__file__ else source)
+        module = sys.modules.get(type(plugin).__module__)
+        source = getattr(module, "__file__", None)
+        if source is None:
+            continue
+        top = sys.modules.get(module.__name__.split(".")[0])
+        if "." in module.__name__ and getattr(top, "__file__", None):
+            roots.add((Path(top.__file__).resolve().parent, True))
+        else:
+            roots.add((Path(source).resolve().parent, False))
+    return sorted(roots, key=lambda r: (r[0].name, str(r[0])))
+
+
+def code_fingerprint(pipeline) -> str:
+    """sha256 over every source file (regular `*.py`) below `source_roots`, each named relative
+    to its root's name (so a moved clone keeps it)."""
     digest = hashlib.sha256()
-    for root in sorted(roots):
-        files = sorted(root.rglob("*.py")) if root.is_dir() else [root]
-        for file in files:
-            digest.update(f"{root.name}/{file.relative_to(root) if root.is_dir() else ''}\0".encode())
-            digest.update(file.read_bytes())
+    for root, recursive in source_roots(pipeline):
+        for file in sorted(root.rglob("*.py") if recursive else root.glob("*.py")):
+            if not file.is_file():  # a dangling link (an editor's lock file), a folder named *.py
+                continue
+            digest.update(f"{root.name}/{file.relative_to(root).as_posix()}\0".encode())
+            try:
+                digest.update(file.read_bytes())
+            except OSError as e:  # unreadable now: counts as other code
+                digest.update(f"unreadable: {e.errno}".encode())
     return digest.hexdigest()
 
 
 def fields_of(pipeline) -> dict[str, tuple]:
-    """Each plugin's attribute names and parameter fields: what an unpickled plugin of other
-    code would lack or carry over."""
-    return {where: (sorted(getattr(p, '__dict__', {})), sorted(type(p.params).model_fields) if hasattr(p, "params") else [])
+    """Each plugin's attribute names and parameter fields as the pickled objects hold them:
+    what an unpickled plugin of other code would lack or carry over."""
+    return {where: (sorted(getattr(p, "__dict__", {})), sorted(getattr(getattr(p, "params", None), "__dict__", {})))
             for where, p in plugins_of(pipeline).items()} | {"pipeline": (sorted(vars(pipeline)), [])}
