@@ -9,7 +9,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import (
-    BuildContext, ComponentKey, Done, Observation, Params, ReadsSource, Reward, Sensor, SignalRef, Signals, read_signal,
+    BuildContext, ComponentKey, Done, Observation, ParameterError, Params, ReadsSource, Reward, Sensor, SignalRef, Signals, read_signal,
 )
 
 
@@ -140,9 +140,10 @@ class WeightedSignal(ReadsSource, Reward):
     def __init__(self, params: WeightedSignalParams, context: BuildContext) -> None:
         super().__init__(params, context)
         source, field = params.source.split(".", 1)
-        if context.signal_spaces[source][field].shape != ():
-            raise ValueError(f"{params.source} is not one number per copy (shape "
-                             f"{context.signal_spaces[source][field].shape})")
+        shape = context.signal_spaces[source][field].shape
+        if shape != ():
+            raise ParameterError(f"the signal is not one number per copy (its shape per copy is {shape})", "source",
+                                 given=params.source, allowed="an (E,) signal: one number or flag per copy")
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         return self.params.weight * read_signal(signals, self.params.source).astype(np.float64)

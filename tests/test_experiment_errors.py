@@ -211,6 +211,15 @@ def test_a_reward_whose_sum_takes_a_filters_metric_name_is_blamed(tmp_path):
             "env.rewards.interventions={plugin: weighted_signal, source: reward.correction, weight: -0.1}"])
 
 
+def test_a_weighted_signal_of_more_than_one_number_per_copy_names_its_source():
+    with pytest.raises(ExperimentError) as info:
+        load_experiment(EXPERIMENTS / "smoke.yaml", ["env.rewards.bad={plugin: weighted_signal, source: sim.position, weight: -0.1}"])
+    err = info.value
+    assert err.key == "env.rewards.bad.source" and err.given == "sim.position", str(err)
+    assert "weighted_signal cannot be built: the signal is not one number per copy (its shape per copy is (3,))" in str(err)
+    assert err.file.startswith("--set env.rewards.bad"), err.file
+
+
 def test_yaml_merge_keys_may_be_overridden_and_a_base_must_be_a_mapping(tmp_path):
     merged = tmp_path / "merged.yaml"
     merged.write_text(f"name: merged\nextends: {EXPERIMENTS / 'smoke.yaml'}\nenv:\n  rewards:\n"
