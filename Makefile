@@ -134,6 +134,20 @@ endef
 safety-row-b-%: install
 	$(call row_b,$*)
 
+# Issue 10's aim at full scale: the shadow-mode recipe, 10 seeds x 2 M (into runs/row_shadow, going
+# on from its checkpoints), evaluated as trained (the policy alone) into results/safety/<experiment>
+# and with the filter guarding into results/safety/<experiment>_with_rta. About 2 hours of both
+# cores here: `make safety-shadow-tuned_binary_rta_shadow`.
+define row_shadow
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs/row_shadow \
+	  $$([ -d runs/row_shadow/$(1) ] && echo --resume) $(TRAIN_ARGS)
+	$(call evaluated_into,runs/row_shadow/$(1),$(1),)
+	$(call progress_into,runs/row_shadow/$(1),$(1))
+	$(call evaluated_into,runs/row_shadow/$(1),$(1)_with_rta,--set env.filters.rta.shadow=false)
+endef
+safety-shadow-%: install
+	$(call row_shadow,$*)
+
 # Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
 # tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25
 # minutes on 2 cores), evaluates them both ways and pools all ten into
