@@ -118,35 +118,27 @@ safety-row-a: install
 safety-row-a-%: install
 	$(call row_a,$*)
 
-# Issue 10, row (b): the filter in the loop during training (10 seeds x 2 M env steps, into
-# runs/row_b, going on from its checkpoints if a run is there, so a study stopped by the end of a
-# session carries on), evaluated as trained into results/safety/<experiment> and with the filter
-# switched off into results/safety/<experiment>_without_rta (100 episodes per seed each). About
-# 2 hours of both cores per model here: `make safety-row-b-tuned_binary_rta`,
-# `make safety-row-b-tuned_blinn_phong_rta`.
-define row_b
-	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs/row_b \
-	  $$([ -d runs/row_b/$(1) ] && echo --resume) $(TRAIN_ARGS)
-	$(call evaluated_into,runs/row_b/$(1),$(1),)
-	$(call progress_into,runs/row_b/$(1),$(1))
-	$(call evaluated_into,runs/row_b/$(1),$(1)_without_rta,--set env.filters.rta.enabled=false)
+# $(call trained_and_evaluated,EXPERIMENT,RUNS,OTHER,SET): EXPERIMENT trained into RUNS (10 seeds x
+# 2 M env steps, going on from its checkpoints if a run is there, so a study stopped by the end of
+# a session carries on), evaluated as trained into results/safety/EXPERIMENT (with each seed's
+# progress) and with --set SET into results/safety/OTHER (100 episodes per seed each).
+define trained_and_evaluated
+	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output $(2) \
+	  $$([ -d $(2)/$(1) ] && echo --resume) $(TRAIN_ARGS)
+	$(call evaluated_into,$(2)/$(1),$(1),)
+	$(call progress_into,$(2)/$(1),$(1))
+	$(call evaluated_into,$(2)/$(1),$(3),--set $(4))
 endef
+# Issue 10, row (b): the filter in the loop during training, into runs/row_b, evaluated as trained
+# and with the filter switched off (<experiment>_without_rta). About 2 hours of both cores per
+# model here: `make safety-row-b-tuned_binary_rta`, `make safety-row-b-tuned_blinn_phong_rta`.
 safety-row-b-%: install
-	$(call row_b,$*)
-
-# Issue 10's aim at full scale: the shadow-mode recipe, 10 seeds x 2 M (into runs/row_shadow, going
-# on from its checkpoints), evaluated as trained (the policy alone) into results/safety/<experiment>
-# and with the filter guarding into results/safety/<experiment>_with_rta. About 2 hours of both
+	$(call trained_and_evaluated,$*,runs/row_b,$*_without_rta,env.filters.rta.enabled=false)
+# Issue 10's aim at full scale: the shadow-mode recipe, into runs/row_shadow, evaluated as trained
+# (the policy alone) and with the filter guarding (<experiment>_with_rta). About 2 hours of both
 # cores here: `make safety-shadow-tuned_binary_rta_shadow`.
-define row_shadow
-	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs/row_shadow \
-	  $$([ -d runs/row_shadow/$(1) ] && echo --resume) $(TRAIN_ARGS)
-	$(call evaluated_into,runs/row_shadow/$(1),$(1),)
-	$(call progress_into,runs/row_shadow/$(1),$(1))
-	$(call evaluated_into,runs/row_shadow/$(1),$(1)_with_rta,--set env.filters.rta.shadow=false)
-endef
 safety-shadow-%: install
-	$(call row_shadow,$*)
+	$(call trained_and_evaluated,$*,runs/row_shadow,$*_with_rta,env.filters.rta.shadow=false)
 
 # Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
 # tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25
