@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from corl_inspect.schema import MetricSpec
+from corl_inspect.schema import REDUCES, MetricSpec
 
 # gymnasium's keys in info["episode"] -> the names of those episode columns in tables and files
 GYMNASIUM_KEYS = {"r": "return", "l": "length"}
@@ -22,56 +22,88 @@ WALL_TIME_KEY = "t"  # wall time: not an episode column (it differs run to run)
 
 
 class EpisodeAccumulator:
-    """Running return, length, wall time and metrics of each copy's current episode."""
+    """Running return, length, wall time and metrics of each copy's current episode.
+
+    The metrics sit in one (metrics, E) float64 array, rows grouped by how they reduce (in `REDUCES`' order), so a
+    step folds every metric in with a few whole-array operations (the same arithmetic, element
+    by element, as one metric at a time); the episode's values are built only on the steps an
+    episode ends (`finished`)."""
 
     def __init__(self, num_envs: int, metrics: Mapping[str, MetricSpec]) -> None:
-        self.metrics = {name: (spec.info, spec.reduce) for name, spec in metrics.items()}
+        self.names = list(metrics)  # the columns' order in info["episode"]: the experiment's
+        rows = sorted(self.names, key=lambda name: REDUCES.index(metrics[name].reduce))  # grouped by reduce
+        self._row = {name: rows.index(name) for name in self.names}
+        self._keys = [metrics[name].info for name in rows]
+        counts = [sum(metrics[name].reduce == r for name in rows) for r in REDUCES]
+        edges = np.cumsum([0, *counts])
+        groups = {r: slice(int(edges[i]), int(edges[i + 1])) for i, r in enumerate(REDUCES)}
+        summed = slice(groups["sum"].start, groups["mean"].stop)  # sum and mean: both add
+        self._summed = summed if summed.stop > summed.start else None
+        self._groups = {r: group for r, group in groups.items() if group.stop > group.start}  # those with rows
+        self._means = [self._row[name] for name in self.names if metrics[name].reduce == "mean"]
         self.returns = np.zeros(num_envs)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
         self.started_at = np.full(num_envs, time.perf_counter())
-        self.values = {name: np.zeros(num_envs) for name in self.metrics}
+        self.values = np.zeros((len(rows), num_envs))
+        self._now = time.perf_counter()
 
-    def add(self, started: np.ndarray, reward: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
+    def _stacked(self, info: dict[str, Any]) -> np.ndarray:
+        """This step's value of every metric, (metrics, E) float64, rows in `values`' order."""
+        value = np.empty_like(self.values)
+        for row, key in enumerate(self._keys):
+            value[row] = info[key]  # as np.asarray(info[key], dtype=float), without the temporary
+        return value
+
+    def add(self, started: np.ndarray, reward: np.ndarray, info: dict[str, Any]) -> None:
         """Fold in one step: `started` copies begin anew from this step's values (`info`: the
-        raw info quantities by name; their reward is not counted); the others add theirs.
-        Returns the episode so far, per copy."""
-        now = time.perf_counter()
-        fresh = started.any()  # False on most steps: then every mask below is a no-op, and skipped
+        raw info quantities by name; their reward is not counted); the others add theirs."""
+        self._now = time.perf_counter()
+        value, acc, g = self._stacked(info), self.values, self._groups
         self.returns = self.returns + reward
         self.lengths = self.lengths + 1
-        if fresh:
-            running = ~started
+        if "last" in g:
+            acc[g["last"]] = value[g["last"]]
+        if self._summed is not None:
+            acc[self._summed] += value[self._summed]
+        if "max" in g:
+            np.maximum(acc[g["max"]], value[g["max"]], out=acc[g["max"]])
+        if "min" in g:
+            np.minimum(acc[g["min"]], value[g["min"]], out=acc[g["min"]])
+        if started.any():  # False on most steps
             self.returns = np.where(started, 0.0, self.returns)
             self.lengths = np.where(started, 0, self.lengths)
-            self.started_at = np.where(started, now, self.started_at)
-        out = {"r": self.returns, "l": self.lengths, WALL_TIME_KEY: np.round(now - self.started_at, 6)}
-        for name, (key, reduce) in self.metrics.items():
-            value, acc = np.asarray(info[key], dtype=float), self.values[name]
-            if reduce == "last":
-                acc = value
-            elif reduce in ("sum", "mean"):
-                acc = np.where(started, 0.0, acc + value) if fresh else acc + value
-            elif reduce == "max":
-                acc = np.where(running, np.maximum(acc, value), value) if fresh else np.maximum(acc, value)
-            else:
-                acc = np.where(running, np.minimum(acc, value), value) if fresh else np.minimum(acc, value)
-            self.values[name] = acc
-            out[name] = acc / np.maximum(self.lengths, 1) if reduce == "mean" else acc
-        return out
+            self.started_at = np.where(started, self._now, self.started_at)
+            self._begin(started, value)
 
-    def restart(self, mask: np.ndarray, info: dict[str, Any]) -> dict[str, np.ndarray]:
+    def restart(self, mask: np.ndarray, info: dict[str, Any]) -> None:
         """Begin anew in the copies `mask` only, from this step's values; the other copies'
         episodes are left exactly as they are (a same-step restart, `Pipeline.restart`)."""
-        now = time.perf_counter()
+        self._now = time.perf_counter()
         self.returns = np.where(mask, 0.0, self.returns)
         self.lengths = np.where(mask, 0, self.lengths)
-        self.started_at = np.where(mask, now, self.started_at)
-        out = {"r": self.returns, "l": self.lengths, WALL_TIME_KEY: np.round(now - self.started_at, 6)}
-        for name, (key, reduce) in self.metrics.items():
-            start = 0.0 if reduce in ("sum", "mean") else np.asarray(info[key], dtype=float)
-            self.values[name] = np.where(mask, start, self.values[name])
-            out[name] = self.values[name] / np.maximum(self.lengths, 1) if reduce == "mean" else self.values[name]
-        return out
+        self.started_at = np.where(mask, self._now, self.started_at)
+        self._begin(mask, self._stacked(info))
+
+    def _begin(self, mask: np.ndarray, value: np.ndarray) -> None:
+        """The copies `mask` start their metrics: sums at 0, the others at this step's value."""
+        copies = np.flatnonzero(mask)
+        self.values[:, copies] = value[:, copies]
+        if self._summed is not None:
+            self.values[self._summed, copies] = 0.0
+
+    def finished(self, ended: np.ndarray) -> dict[str, np.ndarray]:
+        """`info["episode"]` for the copies `ended`: `r`, `l`, `t` and the metrics, each (E,)
+        with 0 for the other copies, then each one's `_` mask (gymnasium's vector layout)."""
+        copies = np.flatnonzero(ended)
+        values = self.values.copy()
+        if self._means:
+            values[self._means] /= np.maximum(self.lengths, 1)
+        metrics = np.zeros_like(values)
+        metrics[:, copies] = values[:, copies]
+        out = {"r": np.where(ended, self.returns, 0), "l": np.where(ended, self.lengths, 0),
+               WALL_TIME_KEY: np.where(ended, np.round(self._now - self.started_at, 6), 0)}
+        out |= {name: metrics[self._row[name]] for name in self.names}
+        return out | {"_" + k: ended for k in out}
 
 
 def episode_columns(episode: Mapping[str, Any]) -> dict[str, Any]:

@@ -303,10 +303,12 @@ class Pipeline:
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
         raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
-        episode = self.episodes.restart(started, raw_terms) if restart else self.episodes.add(started, reward, raw_terms)
+        if restart:
+            self.episodes.restart(started, raw_terms)
+        else:
+            self.episodes.add(started, reward, raw_terms)
         if ended.any():  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
-            info["episode"] = {**{k: np.where(ended, v, 0) for k, v in episode.items()}, **{"_" + k: ended for k in episode}}
-            info["_episode"] = ended
+            info["episode"], info["_episode"] = self.episodes.finished(ended), ended
         return info
 
     # --- run-time parameters ------------------------------------------------------------------

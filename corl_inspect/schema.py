@@ -77,11 +77,14 @@ class EnvSpec(Strict):
         "output, every step, or never")
 
 
+REDUCES = ("last", "sum", "mean", "max", "min")  # how an episode may reduce a metric's per-step values
+
+
 class MetricSpec(Strict):
     """One per-episode metric: an info key and how an episode reduces it."""
 
     info: str = Field(description="key of a per-step info value (see env.info)")
-    reduce: Literal["last", "sum", "mean", "max", "min"]
+    reduce: Literal[REDUCES]
     label: str | None = Field(None, description="name in tables and figures, with its unit")
     scale: float = Field(1.0, description="factor for tables and figures (e.g. 100 for a fraction in %)")
     better: Literal["higher", "lower"] | None = Field(None, description="which way is better: compare marks the "
