@@ -311,6 +311,10 @@ class Pipeline:
             info["episode"], info["_episode"] = self.episodes.finished(ended), ended
         return info
 
+    def plugins(self) -> dict[str, Any]:
+        """Every plugin by its place: 'simulator', then 'SECTION.KEY' in running order."""
+        return {"simulator": self.simulator, **self._by_path}
+
     # --- run-time parameters ------------------------------------------------------------------
     def _parameter_error(self, where: str, plugin: Plugin, exc: ParameterError) -> ExperimentError:
         """A plugin's `ParameterError` while it runs, with the values the plugins hold now."""
@@ -319,12 +323,14 @@ class Pipeline:
 
     def _value_now(self, loc: tuple) -> Any:
         """The value a plugin holds now for the parameter at key path `loc`
-        ('env', SECTION, NAME, PARAM, ...); None where there is none."""
-        plugin = self._by_path.get(".".join(loc[1:3]))
-        if loc[:1] != ("env",) or len(loc) < 4 or plugin is None:
+        ('env', SECTION, NAME, PARAM, ... or 'env', 'simulator', PARAM, ...); None where there is none."""
+        if loc[:1] != ("env",) or len(loc) < 3:
+            return None
+        plugin, params = (self.simulator, loc[2:]) if loc[1] == "simulator" else (self._by_path.get(".".join(loc[1:3])), loc[3:])
+        if plugin is None or not params:
             return None
         value: Any = plugin.params
-        for part in loc[3:]:
+        for part in params:
             value = value.get(part) if isinstance(value, Mapping) else getattr(value, part, None)
         return value
 

@@ -77,7 +77,7 @@ class Picky(Reward):
     def compute(self, signals, dones):
         if self.params.weight < 0:
             raise ParameterError("a negative weight pays for nothing", "weight", given=self.params.weight,
-                                 allowed="0 or more", weighs=("limit",))
+                                 allowed="0 or more", weighs=("limit", "env.simulator.mass"))
         return np.full(self.num_envs, self.params.weight)
 
 PLUGINS = (Picky,)
@@ -110,3 +110,4 @@ def test_a_plugins_parameter_error_names_the_file_and_key_at_build_and_while_it_
     assert "picky while running: a negative weight pays for nothing" in str(err)
     # what it weighs, named the same way as at build time, with the value the plugin holds now
     assert f"it weighs env.rewards.picky.limit = 25.0 ({path})" in str(err), str(err)
+    assert f"env.simulator.mass = {env.pipeline.simulator.params.mass!r} (" in str(err), str(err)  # the simulator's too

@@ -88,7 +88,7 @@ def test_an_older_state_without_a_fingerprint_is_put_back_only_where_every_field
     assert np.array_equal(_steps(loaded.env_runner.env.unwrapped), expected)
 
     # a plugin written by code that did not have one of today's fields
-    plugin = state["env"]["pipeline"]._by_path["rewards.delta_v"]
+    plugin = state["env"]["pipeline"].plugins()["rewards.delta_v"]
     del plugin.__dict__[next(iter(vars(plugin)))]
     path.write_bytes(pickle.dumps(state))
     loaded, fresh = _algorithm(seed=5)

@@ -111,11 +111,6 @@ def load(algorithm, checkpoint_dir: str | Path, code: str) -> str:
     return ""
 
 
-def plugins_of(pipeline) -> dict[str, Any]:
-    """The pipeline's plugins by place: 'simulator', 'filters.rta', ..."""
-    return {"simulator": pipeline.simulator, **pipeline._by_path}
-
-
 def code_of(algorithm) -> str:
     """`code_fingerprint` of the local env runner's env ("" where sampling is remote): taken
     once, when the algorithm is set up, so that it is the code this process imported, not what
@@ -128,7 +123,7 @@ def source_roots(pipeline) -> list[tuple[Path, bool]]:
     """(folder, recursive) of the framework and of each plugin: its top-level package, or the
     folder of a plugin file loaded by path; resolved, in a fixed order."""
     roots = {(Path(corl_inspect.__file__).resolve().parent, True)}
-    for plugin in plugins_of(pipeline).values():
+    for plugin in pipeline.plugins().values():
         module = sys.modules.get(type(plugin).__module__)
         source = getattr(module, "__file__", None)
         if source is None:
@@ -161,4 +156,4 @@ def fields_of(pipeline) -> dict[str, tuple]:
     """Each plugin's attribute names and parameter fields as the pickled objects hold them:
     what an unpickled plugin of other code would lack or carry over."""
     return {where: (sorted(getattr(p, "__dict__", {})), sorted(getattr(getattr(p, "params", None), "__dict__", {})))
-            for where, p in plugins_of(pipeline).items()} | {"pipeline": (sorted(vars(pipeline)), [])}
+            for where, p in pipeline.plugins().items()} | {"pipeline": (sorted(vars(pipeline)), [])}
