@@ -40,7 +40,6 @@ class EpisodeAccumulator:
         summed = slice(groups["sum"].start, groups["mean"].stop)  # sum and mean: both add
         self._summed = summed if summed.stop > summed.start else None
         self._groups = {r: group for r, group in groups.items() if group.stop > group.start}  # those with rows
-        self._means = [self._row[name] for name in self.names if metrics[name].reduce == "mean"]
         self.returns = np.zeros(num_envs)
         self.lengths = np.zeros(num_envs, dtype=np.int64)
         self.started_at = np.full(num_envs, time.perf_counter())
@@ -94,12 +93,9 @@ class EpisodeAccumulator:
     def finished(self, ended: np.ndarray) -> dict[str, np.ndarray]:
         """`info["episode"]` for the copies `ended`: `r`, `l`, `t` and the metrics, each (E,)
         with 0 for the other copies, then each one's `_` mask (gymnasium's vector layout)."""
-        copies = np.flatnonzero(ended)
-        values = self.values.copy()
-        if self._means:
-            values[self._means] /= np.maximum(self.lengths, 1)
-        metrics = np.zeros_like(values)
-        metrics[:, copies] = values[:, copies]
+        metrics = np.where(ended, self.values, 0.0)
+        if "mean" in self._groups:  # the others' 0 stays 0
+            metrics[self._groups["mean"]] /= np.maximum(self.lengths, 1)
         out = {"r": np.where(ended, self.returns, 0), "l": np.where(ended, self.lengths, 0),
                WALL_TIME_KEY: np.where(ended, np.round(self._now - self.started_at, 6), 0)}
         out |= {name: metrics[self._row[name]] for name in self.names}
