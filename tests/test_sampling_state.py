@@ -92,8 +92,22 @@ def test_an_older_state_without_a_fingerprint_is_put_back_only_where_every_field
     del plugin.__dict__[next(iter(vars(plugin)))]
     path.write_bytes(pickle.dumps(state))
     loaded, fresh = _algorithm(seed=5)
-    assert "a plugin's fields differ" in sampling_state.load(loaded, tmp_path, "")
+    assert "fields of a plugin" in sampling_state.load(loaded, tmp_path, "")
     assert loaded.env_runner.env.unwrapped is fresh
+
+
+def test_an_older_state_whose_episode_bookkeeping_has_other_fields_is_not_put_back(tmp_path):
+    """The pipeline's own objects count too: an accumulator of the layout before the metrics
+    became one array (same pipeline attribute names) would break the first step after resume."""
+    env, _, state = _written_mid_episode(tmp_path)
+    old = state["env"]["pipeline"].episodes
+    old.__dict__ = {"metrics": {}, "returns": old.returns, "lengths": old.lengths, "started_at": old.started_at,
+                    "values": {}}  # the fields that layout had
+    (tmp_path / SAMPLING_STATE_FILE).write_bytes(pickle.dumps(state))  # no header: from before the fingerprint
+    loaded, fresh = _algorithm(seed=5)
+    assert "bookkeeping differ" in sampling_state.load(loaded, tmp_path, "")
+    assert loaded.env_runner.env.unwrapped is fresh
+    _steps(fresh)  # and it steps
 
 
 def test_a_checkpoint_without_sampling_state_says_so(tmp_path):

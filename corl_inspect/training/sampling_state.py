@@ -98,7 +98,7 @@ def load(algorithm, checkpoint_dir: str | Path, code: str) -> str:
         except (AttributeError, ImportError, EOFError, TypeError, ValueError, pickle.UnpicklingError) as e:
             return f"its sampling state does not unpickle in this code ({type(e).__name__}: {e})"
     if "code" not in first and fields_of(state["env"]["pipeline"]) != fields_of(fresh):
-        return "its sampling state was written by other code (a plugin's fields differ)"
+        return "its sampling state was written by other code (the fields of a plugin or of the pipeline's bookkeeping differ)"
     if state["env"]["num_envs"] != runner.num_envs:
         return f"its state is of {state['env']['num_envs']} copies, this env has {runner.num_envs}"
     runner.env.unwrapped.restore(state["env"])
@@ -153,7 +153,11 @@ def code_fingerprint(pipeline) -> str:
 
 
 def fields_of(pipeline) -> dict[str, tuple]:
-    """Each plugin's attribute names and parameter fields as the pickled objects hold them:
-    what an unpickled plugin of other code would lack or carry over."""
+    """Each plugin's attribute names and parameter fields as the pickled objects hold them, and
+    those of every other object the pipeline holds (its episode bookkeeping, its output checks):
+    what an unpickled object of other code would lack or carry over."""
+    plugins = pipeline.plugins()
+    held = {f"pipeline.{name}": value for name, value in vars(pipeline).items()
+            if hasattr(value, "__dict__") and not any(value is p for p in plugins.values())}
     return {where: (sorted(getattr(p, "__dict__", {})), sorted(getattr(getattr(p, "params", None), "__dict__", {})))
-            for where, p in pipeline.plugins().items()} | {"pipeline": (sorted(vars(pipeline)), [])}
+            for where, p in (plugins | held).items()} | {"pipeline": (sorted(vars(pipeline)), [])}
