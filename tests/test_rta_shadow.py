@@ -103,3 +103,27 @@ def test_a_shadow_fraction_flies_that_share_of_the_episodes_alone_whole_and_repr
     assert all(len(k) == 1 for k in kinds.values())  # no episode switched mode
     assert any(k == {"corrected"} for (c, e), k in kinds.items() if e == 0)  # the first episodes stay guarded
     assert all(k == {"passed"} for (c, e), k in kinds.items() if e >= 1)  # from the next, alone
+
+
+def test_shadow_switched_off_while_episodes_run_leaves_each_to_its_own_draw():
+    """`shadow: true`, then false (a curriculum, or set_parameter) with `shadow_fraction` 0.5: the
+    episodes under way are guarded or alone as the draw at their beginning said, about half each,
+    not all guarded."""
+    env = make_env(dynamics_only("env.filters.rta.shadow=true", "env.filters.rta.shadow_fraction=0.5",
+                                 "env.dones.timeout.steps=400"), num_envs=64, seed=0)
+    env.reset(seed=0)
+    rng, episode, kinds = np.random.default_rng(2), np.full(64, -1), {}
+    for step in range(60):
+        if step == 20:
+            env.set_parameter("filters.rta.shadow", False)
+        episode += env.pipeline.steps == 0
+        env.step(rng.uniform(-1, 1, (64, 3)))
+        out = env.pipeline.last_signals["rta"]
+        if step >= 20:
+            for c in np.flatnonzero(out["proposed_correction"] > 0):
+                kinds.setdefault((c, episode[c]), set()).add("corrected" if out["intervened"][c] else "passed")
+    assert all(len(k) == 1 for k in kinds.values())  # each episode in one mode after the switch
+    first = [k for (c, e), k in kinds.items() if e == 0]  # begun while shadow was on
+    share = sum(k == {"passed"} for k in first) / len(first)
+    assert len(first) > 20 and 0.25 < share < 0.75, (len(first), share)
+

@@ -175,13 +175,13 @@ class InspectionRta(Filter):
         """(E,) bool: the copies flying this episode in shadow mode. A copy whose episode begins
         draws its point (R2 sequence over copy and episode: deterministic, and evenly spread over
         any window of copies and episodes) and is in shadow for the whole episode where the point
-        lies below `shadow_fraction` then (a curriculum's change applies from the next episode)."""
-        if self.params.shadow:
-            return np.ones(self.num_envs, dtype=bool)
+        lies below `shadow_fraction` then (a curriculum's change applies from the next episode).
+        `shadow: true` flies every copy alone at once; the draws go on meanwhile, so that switched
+        off again, each episode under way is guarded or not as its draw said."""
         if beginning.any():
             copies = np.flatnonzero(beginning)
             k = self._episodes[copies]
             draw = np.mod(0.7548776662466927 * (copies + 1) + 0.5698402909980532 * k, 1.0)
             self._shadow[copies] = draw < self.params.shadow_fraction
             self._episodes[copies] = k + 1
-        return self._shadow
+        return np.ones(self.num_envs, dtype=bool) if self.params.shadow else self._shadow
