@@ -122,10 +122,24 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
         raise experiment.error(["env", "actuators"], f"the simulator needs controls no actuator provides: {missing}",
                                allowed=", ".join(sorted(provided)) or "none")
     info = {name: _check_signal(ref, ["env", "info", name], context, experiment) for name, ref in experiment.info.items()}
+    _check_metrics(experiment, info, context)
     files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
              for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
     return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
                     experiment.check_outputs, files, built_from, experiment.origins)
+
+
+def _check_metrics(experiment: Experiment, info: dict[str, tuple[str, str]], context: BuildContext) -> None:
+    """Each metric reduces one number per copy and step: its info key's field is a scalar per copy."""
+    scalar = [name for name, (source, field) in info.items() if context.signal_spaces[source][field].shape == ()]
+    for name, metric in experiment.metrics.items():
+        if metric.info in info:  # else a reward term: one number per copy
+            source, field = info[metric.info]
+            shape = context.signal_spaces[source][field].shape
+            if shape != ():
+                raise experiment.error(["metrics", name, "info"], f"a metric reduces one number per copy and step; "
+                                       f"env.info {metric.info} ({source}.{field}) is {shape} per copy",
+                                       given=metric.info, allowed=", ".join(scalar) + " or a reward term")
 
 
 def _recording(experiment: Experiment, reader: str, built_from: dict[str, str]):

@@ -187,6 +187,18 @@ def test_metric_of_an_unknown_info_key(tmp_path):
     assert err.key == "metrics.fuel.info" and "delta_v" in err.allowed
 
 
+def test_a_metric_of_a_vector_info_key_is_refused_when_the_env_is_built(tmp_path):
+    from corl_inspect import make_env
+
+    path = child(tmp_path, "metrics: {where: {info: position, reduce: last}}")
+    with pytest.raises(ExperimentError) as info:
+        make_env(load_experiment(path), num_envs=2, seed=0)
+    err = info.value
+    assert err.key == "metrics.where.info" and err.file == str(path) and err.given == "position", str(err)
+    assert "env.info position (sim.position) is (3,) per copy" in str(err)
+    assert "inspected_fraction" in err.allowed and "position" not in err.allowed.split(", ")
+
+
 @pytest.mark.parametrize("override, problem", [
     ("metrics.r={info: time, reduce: last}", "metrics.r: every episode row has a column of this name"),
     ("metrics.outcome={info: time, reduce: last}", "metrics.outcome: every episode row"),
