@@ -212,6 +212,11 @@ ablation-quickstart_rta_shadow: install
 	$(call shadow_ablation,ablation_quickstart_rta_shadow,,quickstart_rta_shadow)
 	$(call shadow_ablation,ablation_quickstart_rta_shadow_1,--set env.rewards.meddling.weight=-1.0 \
 	   --set name=ablation_quickstart_rta_shadow_1,quickstart_rta_shadow_1)
+# The weight between the two: -0.3 per N the filter would have corrected (2026-12-18).
+.PHONY: ablation-quickstart_rta_shadow_0.3
+ablation-quickstart_rta_shadow_0.3: install
+	$(call shadow_ablation,ablation_quickstart_rta_shadow_0_3,--set env.rewards.meddling.weight=-0.3 \
+	   --set name=ablation_quickstart_rta_shadow_0_3,quickstart_rta_shadow_0.3)
 # Weaning: the filter guards every episode at first; a share of the episodes that grows with the
 # policy's inspection (filters.rta.shadow_fraction on a curriculum) flies in shadow mode.
 ablation-quickstart_rta_weaning: install
