@@ -217,6 +217,12 @@ ablation-quickstart_rta_shadow: install
 ablation-quickstart_rta_shadow_0.3: install
 	$(call shadow_ablation,ablation_quickstart_rta_shadow_0_3,--set env.rewards.meddling.weight=-0.3 \
 	   --set name=ablation_quickstart_rta_shadow_0_3,quickstart_rta_shadow_0.3)
+# Shadow mode at -0.1 per N with an entropy bonus of 0.01 (advantages are standardised): the policy's noise (std about 0.02 N/N at the
+# end of training) is too small to find the hard braking that its early crashes need (2026-12-18).
+.PHONY: ablation-quickstart_rta_shadow_entropy
+ablation-quickstart_rta_shadow_entropy: install
+	$(call shadow_ablation,ablation_quickstart_rta_shadow_entropy,--set algorithm.entropy_coeff=0.01 \
+	   --set name=ablation_quickstart_rta_shadow_entropy,quickstart_rta_shadow_entropy)
 # Weaning: the filter guards every episode at first; a share of the episodes that grows with the
 # policy's inspection (filters.rta.shadow_fraction on a curriculum) flies in shadow mode.
 ablation-quickstart_rta_weaning: install
