@@ -5,6 +5,7 @@
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
     corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
+        [--actions mean|sampled]
     corl-inspect report RUN_DIR
     corl-inspect pool EVAL_DIR EVAL_DIR [...] --output DIR       evaluations of disjoint seeds as one summary
     corl-inspect compare RUN_OR_EVAL_DIR [...] --output DIR [--reference FILE]
@@ -118,7 +119,7 @@ def _evaluate(args) -> int:
 
     for run_dir in _run_dirs(args):
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
-                     seed=args.seed, reps=args.bootstrap_reps)
+                     seed=args.seed, reps=args.bootstrap_reps, actions=args.actions)
     return 0
 
 
@@ -200,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="override the evaluation env (after training.evaluation.overrides)")
     ev.add_argument("--seed", type=int, help="seed of the starts (default: training.evaluation.seed)")
     ev.add_argument("--bootstrap-reps", type=int, default=10_000, help="bootstrap resamples (default 10000)")
+    ev.add_argument("--actions", choices=["mean", "sampled"], default="mean",
+                    help="the policy's Gaussian mean (default, deterministic) or actions drawn from it")
     ev.set_defaults(run=_evaluate)
     rp = sub.add_parser("report", help="training curves (IQM and 95 %% CI over seeds) and curricula as figures")
     rp.add_argument("run_dir", help="a run folder, RUNS/<experiment>")

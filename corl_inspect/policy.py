@@ -46,6 +46,27 @@ def deterministic_policy(module):
     return act
 
 
+ACTIONS = ("mean", "sampled")  # how a policy acts: its Gaussian's mean (the default), or drawn from it
+
+
+def sampled_policy(module, seed: int):
+    """Actions drawn from the module's diagonal Gaussian (the noise it trained with, a log-std
+    cap included), from a torch generator seeded with `seed`: reproducible, and apart from
+    torch's global random state. A module with another action distribution is refused."""
+    name = module.get_exploration_action_dist_cls().__name__
+    if name != "TorchDiagGaussian":
+        raise ValueError(f"sampled actions need a diagonal Gaussian policy; this module's actions are {name}")
+    generator = torch.Generator().manual_seed(seed)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            out = module.forward_exploration({Columns.OBS: torch.as_tensor(np.asarray(obs), dtype=torch.float32)})
+            mean, log_std = out[Columns.ACTION_DIST_INPUTS].chunk(2, dim=-1)
+            return (mean + torch.exp(log_std) * torch.randn(mean.shape, generator=generator)).numpy()
+
+    return act
+
+
 def load_module(checkpoint: Path):
     """The policy module of an RLlib checkpoint folder (no Ray needed)."""
     from ray.rllib.core.rl_module.rl_module import RLModule
@@ -55,7 +76,11 @@ def load_module(checkpoint: Path):
     return RLModule.from_checkpoint(str((Path(checkpoint) / MODULE_PATH).resolve()))  # RLlib wants an absolute path
 
 
-def load_policy(checkpoint: Path):
-    """The checkpoint's deterministic policy, as a numpy function."""
+def load_policy(checkpoint: Path, actions: str = "mean", seed: int = 0):
+    """The checkpoint's policy as a numpy function: deterministic (`actions="mean"`), or drawing
+    its actions from its Gaussian with the generator seed `seed` (`"sampled"`)."""
+    if actions not in ACTIONS:
+        raise ValueError(f"actions must be one of {', '.join(ACTIONS)}, got {actions!r}")
     torch.set_num_threads(1)
-    return deterministic_policy(load_module(checkpoint))
+    module = load_module(checkpoint)
+    return sampled_policy(module, seed) if actions == "sampled" else deterministic_policy(module)

@@ -253,6 +253,29 @@ def test_pooled_parts_give_the_joint_evaluation_bit_for_bit(evaluated, tmp_path)
     assert "Pooled from" in (tmp_path / "pooled" / "summary.md").read_text()
 
 
+def test_sampled_actions_are_reproducible_said_and_pooled_only_with_their_kind(evaluated, tmp_path, capsys):
+    """`--actions sampled`: the policy draws from its Gaussian; the same command gives the same
+    episodes, the summary says how the policy acted, and pool refuses to join it with a mean one."""
+    run = tmp_path / "sampled" / "smoke"
+    shutil.copytree(evaluated[0], run, ignore=shutil.ignore_patterns("eval"))
+    assert main(["evaluate", str(run), "--episodes", "6", "--bootstrap-reps", "500", "--actions", "sampled"]) == 0
+    first = (run / "eval" / "episodes.csv").read_text()
+    saved = json.loads((run / "eval" / "summary.json").read_text())
+    assert saved["actions"] == "sampled" and "actions drawn from the policy's Gaussian" in (
+        run / "eval" / "summary.md").read_text()
+    mean = [r["delta_v"] for r in read_rows(evaluated[0] / "eval" / "episodes.csv")]
+    assert [r["delta_v"] for r in read_rows(run / "eval" / "episodes.csv")] != mean  # other actions
+    evaluate_run(run, episodes=6, reps=500, actions="sampled", printer=lambda line: None)
+    assert (run / "eval" / "episodes.csv").read_text() == first
+    zero, one = _split_run(evaluated[0], tmp_path, 0), _split_run(run, tmp_path / "s", 1)
+    evaluate_run(one, episodes=6, reps=500, actions="sampled", printer=lambda line: None)
+    capsys.readouterr()
+    assert main(["pool", str(zero), str(one), "--output", str(tmp_path / "pooled")]) == 2
+    assert "actions: acted otherwise than" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="actions must be one of mean, sampled"):
+        evaluate_run(run, episodes=6, actions="noisy", printer=lambda line: None)
+
+
 def test_pool_refuses_parts_that_do_not_belong_together(evaluated, tmp_path, capsys):
     run, _ = evaluated
     zero, one = _split_run(run, tmp_path, 0), _split_run(run, tmp_path, 1)

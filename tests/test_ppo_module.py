@@ -108,3 +108,27 @@ def test_the_module_skips_rllibs_mode_switches_only_where_no_layer_depends_on_th
     module.eval()
     module.forward_train({Columns.OBS: obs})
     assert module.training  # RLlib's switch, kept
+
+
+def test_sampled_actions_follow_rllibs_distribution_and_their_seed():
+    """`sampled_policy` against RLlib's exploration distribution for the same observations (its
+    torch Normal's mean and standard deviation), a log-std cap included: the draws' mean and spread
+    per action, reproducible for one seed, other for another, apart from torch's global state."""
+    from corl_inspect.policy import sampled_policy
+
+    module = _module("algorithm.initial_log_std=-1.0")
+    module.log_std_cap.fill_(-1.5)
+    obs = np.repeat(np.random.default_rng(4).normal(size=(2, 11)), 20_000, axis=0)  # two states, many draws
+    with torch.no_grad():
+        inputs = module.forward_exploration({Columns.OBS: torch.as_tensor(obs[[0, -1]], dtype=torch.float32)})
+    dist = module.get_exploration_action_dist_cls().from_logits(inputs[Columns.ACTION_DIST_INPUTS])._dist
+    draws = sampled_policy(module, seed=11)(obs).reshape(2, 20_000, 3)
+    scale = dist.stddev.numpy()
+    np.testing.assert_allclose(scale, np.exp(-1.5), rtol=1e-6)  # the cap, not the initial noise
+    assert (np.abs(draws.mean(axis=1) - dist.mean.numpy()) < 4 * scale / np.sqrt(20_000)).all()
+    np.testing.assert_allclose(draws.std(axis=1), scale, rtol=0.03)
+    torch.manual_seed(0)
+    again = sampled_policy(module, seed=11)(obs[:50])
+    torch.manual_seed(1)  # torch's global state plays no part
+    np.testing.assert_array_equal(sampled_policy(module, seed=11)(obs[:50]), again)
+    assert not np.array_equal(sampled_policy(module, seed=12)(obs[:50]), again)

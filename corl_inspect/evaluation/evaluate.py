@@ -1,4 +1,7 @@
-"""`evaluate`: every seed's frozen, deterministic policy on the same seeded initial conditions.
+"""`evaluate`: every seed's frozen policy on the same seeded initial conditions, deterministic
+(its Gaussian's mean, the default) or drawing its actions from the Gaussian (`actions="sampled"`:
+the noise it trained with; each seed's draws from their own generator, seeded by the start seed
+and the seed).
 
 Writes `RUN_DIR/eval/episodes.csv` (one row per seed and episode) and the summary
 (`summary.md`, `summary.json`): IQM with 95 % stratified-bootstrap intervals over seeds of each
@@ -18,7 +21,7 @@ from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.evaluation.summary import summary_markdown
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
-from corl_inspect.policy import load_policy
+from corl_inspect.policy import ACTIONS, load_policy
 from corl_inspect.rollout import first_episodes
 from corl_inspect.run_info import git_revision
 from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder
@@ -26,8 +29,10 @@ from corl_inspect.files import write_csv, write_text
 
 
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),
-                 seed: int | None = None, reps: int = 10_000,
+                 seed: int | None = None, reps: int = 10_000, actions: str = "mean",
                  printer: Callable[[str], None] = print) -> dict[str, Any]:
+    if actions not in ACTIONS:
+        raise ValueError(f"actions must be one of {', '.join(ACTIONS)}, got {actions!r}")
     run = RunFolder(Path(run_dir))
     plan = run.load_plan(checkpoint)  # a run folder, every checkpoint complete, before anything loads
     printer(plan.describe())
@@ -40,7 +45,8 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     started = time.perf_counter()
     for s in seeds:
         t0 = time.perf_counter()
-        result = first_episodes(experiments[s.seed], episodes, start_seed, load_policy(chosen[s.seed]))
+        draws = int(np.random.SeedSequence([start_seed, s.seed]).generate_state(1)[0])  # sampled actions only
+        result = first_episodes(experiments[s.seed], episodes, start_seed, load_policy(chosen[s.seed], actions, draws))
         for r in result:
             rows.append({"seed": s.seed, "episode": r.pop("copy"), "checkpoint": chosen[s.seed].name, **r})
         printer(f"seed {s.seed}: {episodes} episodes from {chosen[s.seed].relative_to(run.path)} "
@@ -49,7 +55,7 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     write_csv(out / EPISODES_FILE, rows)
     summary = summarise(first, rows, reps=reps)
     summary.update({"episodes_per_seed": episodes, "seeds": [s.seed for s in seeds], "start_seed": start_seed,
-                    "checkpoint": checkpoint, "overrides": [*first.evaluation_overrides, *overrides],
+                    "checkpoint": checkpoint, "actions": actions, "overrides": [*first.evaluation_overrides, *overrides],
                     "seconds": round(time.perf_counter() - started, 1), "code": git_revision(),
                     "checkpoints": {str(s.seed): chosen[s.seed].name for s in seeds}})
     write_text(out / SUMMARY_JSON, json.dumps(summary, indent=1))

@@ -53,6 +53,11 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
                                       "only evaluations of the same experiment, episodes, starts, checkpoint and "
                                       "bootstrap pool", file=str(part.folder / SUMMARY_JSON), key=key,
                                       given=_short(part.summary[key]))
+        if part.summary.get("actions", "mean") != first.summary.get("actions", "mean"):  # older: the mean
+            raise ExperimentError(f"acted otherwise than {first.folder / SUMMARY_JSON} "
+                                  f"({first.summary.get('actions', 'mean')}); only evaluations whose policies acted alike "
+                                  "pool", file=str(part.folder / SUMMARY_JSON), key="actions",
+                                  given=part.summary.get("actions", "mean"))
         if list(part.rows[0]["text"]) != list(first.rows[0]["text"]):
             raise ExperimentError(f"its columns differ from {first.folder / EPISODES_FILE}'s", key="columns",
                                   file=str(part.folder / EPISODES_FILE), given=_short(list(part.rows[0]["text"])))
@@ -68,6 +73,7 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
     summary = summarise_rows(s["experiment"], s["columns"], list(s["outcome_rates"]), rows, reps=s["bootstrap_reps"])
     summary.update({"experiment_digest": s["experiment_digest"], "episodes_per_seed": s["episodes_per_seed"],
                     "seeds": sorted(owner), "start_seed": s["start_seed"], "checkpoint": s["checkpoint"],
+                    "actions": s.get("actions", "mean"),
                     "overrides": s["overrides"], "seconds": round(sum(p.summary.get("seconds", 0.0) for p in parts), 1),
                     "pooled_from": [{"folder": str(p.folder), "seeds": p.summary["seeds"],
                                      "overrides": p.summary["overrides"], "code": p.summary.get("code"),

@@ -9,12 +9,19 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     return f"# Evaluation of {summary['experiment']}\n\n" + summary_body(summary)
 
 
+def _acting(summary: dict[str, Any]) -> str:
+    """How the policy acted (summaries written before `actions` existed were deterministic)."""
+    if summary.get("actions", "mean") == "sampled":
+        return "actions drawn from the policy's Gaussian (sampled, not its mean)"
+    return "deterministic policy"
+
+
 def summary_body(summary: dict[str, Any]) -> str:
     """What the evaluation was, the IQM table, the outcome rates and the reward terms (Markdown, no title)."""
     m = summary["metrics"]
     lines = [f"{len(summary['seeds'])} seeds (" + ", ".join(map(str, summary["seeds"])) + f") x "
              f"{summary['episodes_per_seed']} episodes each, the same seeded starts (seed {summary['start_seed']}) "
-             f"for every seed; deterministic policy, checkpoint `{summary['checkpoint']}`; "
+             f"for every seed; {_acting(summary)}, checkpoint `{summary['checkpoint']}`; "
              f"overrides: {', '.join(summary['overrides']) or 'none'}.",
              *_pooled(summary),
              "Interquartile mean over seeds and episodes, with its 95 % stratified-bootstrap confidence interval"
