@@ -223,6 +223,11 @@ ablation-quickstart_rta_shadow_0.3: install
 ablation-quickstart_rta_shadow_entropy: install
 	$(call shadow_ablation,ablation_quickstart_rta_shadow_entropy,--set algorithm.entropy_coeff=0.01 \
 	   --set name=ablation_quickstart_rta_shadow_entropy,quickstart_rta_shadow_entropy)
+# A penalty that grows with the curriculum: -0.1 to -0.5 per N while the episodes inspect well.
+.PHONY: ablation-quickstart_rta_shadow_growing
+ablation-quickstart_rta_shadow_growing: install
+	$(call shadow_ablation,ablation_quickstart_rta_shadow_growing,,quickstart_rta_shadow_growing,\
+	   ablation_quickstart_rta_shadow_growing)
 # Weaning: the filter guards every episode at first; a share of the episodes that grows with the
 # policy's inspection (filters.rta.shadow_fraction on a curriculum) flies in shadow mode.
 ablation-quickstart_rta_weaning: install

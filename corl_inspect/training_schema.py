@@ -75,14 +75,17 @@ class CurriculumSpec(Strict):
 
     After each block of `block_steps` sampled env steps: mean of `metric` over the episodes
     that finished in it > `raise_above` -> value += step; < `lower_below` -> value -= step;
-    clipped to [minimum, maximum]. Starts from the value in the env section.
+    clipped to [minimum, maximum]. Starts from the value in the env section. A negative step
+    moves the value down as the metric rises.
     """
 
     parameter: str = Field(description="tunable env parameter, SECTION.NAME.PARAM, e.g. rewards.delta_v.weight")
     metric: str = Field(description="a key of the experiment's metrics")
     raise_above: float
     lower_below: float
-    step: float = Field(gt=0)
+    step: float = Field(description="the change per block above raise_above (back by as much below lower_below); "
+                                    "negative: the value falls as the metric rises (a penalty's weight that grows "
+                                    "more negative as the policy succeeds)")
     minimum: float
     maximum: float
     block_steps: int = Field(gt=0, description="env steps per block")
@@ -93,6 +96,8 @@ class CurriculumSpec(Strict):
             raise ValueError(f"minimum ({self.minimum}) exceeds maximum ({self.maximum})")
         if self.lower_below > self.raise_above:
             raise ValueError(f"lower_below ({self.lower_below}) exceeds raise_above ({self.raise_above})")
+        if not self.step or self.step != self.step:
+            raise ValueError(f"step must be a number other than 0, got {self.step}")
         return self
 
 

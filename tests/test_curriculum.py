@@ -16,6 +16,18 @@ def test_rule_up_down_hold():
     assert next_value(0.002, None, SPEC) == 0.002 and next_value(0.002, float("nan"), SPEC) == 0.002
 
 
+def test_a_negative_step_moves_the_value_down_as_the_metric_rises():
+    """A penalty weight that grows (more negative) while the policy succeeds, and eases off when it fails."""
+    spec = SPEC.model_copy(update={"parameter": "rewards.meddling.weight", "step": -0.01, "minimum": -0.5,
+                                   "maximum": -0.1})
+    assert next_value(-0.1, 0.95, spec) == pytest.approx(-0.11)
+    assert next_value(-0.2, 0.75, spec) == pytest.approx(-0.19)
+    assert next_value(-0.1, 0.75, spec) == -0.1 and next_value(-0.5, 0.95, spec) == -0.5  # within the bounds
+    for bad in (0.0, float("nan")):
+        with pytest.raises(ValueError, match="step must be a number other than 0"):
+            CurriculumSpec.model_validate({**SPEC.model_dump(), "step": bad})
+
+
 def test_bounds():
     assert next_value(0.001, 0.1, SPEC) == 0.001
     assert next_value(0.1, 1.0, SPEC) == 0.1

@@ -15,7 +15,7 @@ from corl_inspect.training_schema import CurriculumSpec
 
 
 def next_value(value: float, metric_mean: float | None, spec: CurriculumSpec) -> float:
-    """One block's rule: up by `step` above `raise_above`, down below `lower_below`, clipped.
+    """One block's rule: `step` added above `raise_above`, taken away below `lower_below`, clipped.
     No finished episode in the block (`None` or NaN) leaves the value alone."""
     if metric_mean is None or metric_mean != metric_mean:
         return value
