@@ -226,8 +226,7 @@ ablation-quickstart_rta_shadow_entropy: install
 # A penalty that grows with the curriculum: -0.1 to -0.5 per N while the episodes inspect well.
 .PHONY: ablation-quickstart_rta_shadow_growing
 ablation-quickstart_rta_shadow_growing: install
-	$(call shadow_ablation,ablation_quickstart_rta_shadow_growing,,quickstart_rta_shadow_growing,\
-	   ablation_quickstart_rta_shadow_growing)
+	$(call shadow_ablation,ablation_quickstart_rta_shadow_growing,,quickstart_rta_shadow_growing,ablation_quickstart_rta_shadow_growing)
 # Weaning: the filter guards every episode at first; a share of the episodes that grows with the
 # policy's inspection (filters.rta.shadow_fraction on a curriculum) flies in shadow mode.
 ablation-quickstart_rta_weaning: install
