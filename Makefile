@@ -136,7 +136,8 @@ safety-row-b-%: install
 	$(call trained_and_evaluated,$*,runs/row_b,$*_without_rta,env.filters.rta.enabled=false)
 # Issue 10's aim at full scale: the shadow-mode recipe, into runs/row_shadow, evaluated as trained
 # (the policy alone) and with the filter guarding (<experiment>_with_rta). About 2 hours of both
-# cores here: `make safety-shadow-tuned_binary_rta_shadow`.
+# cores here: `make safety-shadow-tuned_binary_rta_shadow`; the growing penalty's:
+# `make safety-shadow-tuned_binary_rta_shadow_growing`.
 safety-shadow-%: install
 	$(call trained_and_evaluated,$*,runs/row_shadow,$*_with_rta,env.filters.rta.shadow=false)
 
