@@ -24,10 +24,10 @@ WALL_TIME_KEY = "t"  # wall time: not an episode column (it differs run to run)
 class EpisodeAccumulator:
     """Running return, length, wall time and metrics of each copy's current episode.
 
-    The metrics sit in one (metrics, E) float64 array, rows grouped by how they reduce (in `REDUCES`' order), so a
-    step folds every metric in with a few whole-array operations (the same arithmetic, element
-    by element, as one metric at a time); the episode's values are built only on the steps an
-    episode ends (`finished`)."""
+    The metrics sit in one (metrics, E) float64 array, rows grouped by how they reduce (in
+    `REDUCES`' order), so a step folds every metric in with a few whole-array operations (the
+    same arithmetic, element by element, as one metric at a time); the episode's values are
+    built only on the steps an episode ends (`finished`)."""
 
     def __init__(self, num_envs: int, metrics: Mapping[str, MetricSpec]) -> None:
         self.names = list(metrics)  # the columns' order in info["episode"]: the experiment's
