@@ -326,7 +326,10 @@ class Pipeline:
         ('env', SECTION, NAME, PARAM, ... or 'env', 'simulator', PARAM, ...); None where there is none."""
         if loc[:1] != ("env",) or len(loc) < 3:
             return None
-        plugin, params = (self.simulator, loc[2:]) if loc[1] == "simulator" else (self._by_path.get(".".join(loc[1:3])), loc[3:])
+        if loc[1] == "simulator":
+            plugin, params = self.simulator, loc[2:]
+        else:
+            plugin, params = self._by_path.get(".".join(loc[1:3])), loc[3:]
         if plugin is None or not params:
             return None
         value: Any = plugin.params

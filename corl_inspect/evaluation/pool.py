@@ -55,8 +55,8 @@ def pool_evaluations(folders: Sequence[Path], output: Path, printer: Callable[[s
                                       given=_short(part.summary[key]))
         if part.summary.get("actions", "mean") != first.summary.get("actions", "mean"):  # older: the mean
             raise ExperimentError(f"acted otherwise than {first.folder / SUMMARY_JSON} "
-                                  f"({first.summary.get('actions', 'mean')}); only evaluations whose policies acted alike "
-                                  "pool", file=str(part.folder / SUMMARY_JSON), key="actions",
+                                  f"({first.summary.get('actions', 'mean')}); only evaluations whose policies "
+                                  "acted alike pool", file=str(part.folder / SUMMARY_JSON), key="actions",
                                   given=part.summary.get("actions", "mean"))
         if list(part.rows[0]["text"]) != list(first.rows[0]["text"]):
             raise ExperimentError(f"its columns differ from {first.folder / EPISODES_FILE}'s", key="columns",

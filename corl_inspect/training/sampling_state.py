@@ -98,7 +98,8 @@ def load(algorithm, checkpoint_dir: str | Path, code: str) -> str:
         except (AttributeError, ImportError, EOFError, TypeError, ValueError, pickle.UnpicklingError) as e:
             return f"its sampling state does not unpickle in this code ({type(e).__name__}: {e})"
     if "code" not in first and fields_of(state["env"]["pipeline"]) != fields_of(fresh):
-        return "its sampling state was written by other code (the fields of a plugin or of the pipeline's bookkeeping differ)"
+        return ("its sampling state was written by other code (the fields of a plugin or of the pipeline's "
+                "bookkeeping differ)")
     if state["env"]["num_envs"] != runner.num_envs:
         return f"its state is of {state['env']['num_envs']} copies, this env has {runner.num_envs}"
     runner.env.unwrapped.restore(state["env"])
