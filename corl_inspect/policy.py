@@ -49,6 +49,13 @@ def deterministic_policy(module):
 ACTIONS = ("mean", "sampled")  # how a policy acts: its Gaussian's mean (the default), or drawn from it
 
 
+def checked_actions(actions: str) -> str:
+    """`actions` if it is one of ACTIONS, else a ValueError naming them."""
+    if actions not in ACTIONS:
+        raise ValueError(f"actions must be one of {', '.join(ACTIONS)}, got {actions!r}")
+    return actions
+
+
 def sampled_policy(module, seed: int):
     """Actions drawn from the module's diagonal Gaussian (the noise it trained with, a log-std
     cap included), from a torch generator seeded with `seed`: reproducible, and apart from
@@ -79,8 +86,7 @@ def load_module(checkpoint: Path):
 def load_policy(checkpoint: Path, actions: str = "mean", seed: int = 0):
     """The checkpoint's policy as a numpy function: deterministic (`actions="mean"`), or drawing
     its actions from its Gaussian with the generator seed `seed` (`"sampled"`)."""
-    if actions not in ACTIONS:
-        raise ValueError(f"actions must be one of {', '.join(ACTIONS)}, got {actions!r}")
+    checked_actions(actions)
     torch.set_num_threads(1)
     module = load_module(checkpoint)
     return sampled_policy(module, seed) if actions == "sampled" else deterministic_policy(module)

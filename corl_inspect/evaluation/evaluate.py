@@ -21,7 +21,7 @@ from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.evaluation.summary import summary_markdown
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
-from corl_inspect.policy import ACTIONS, load_policy
+from corl_inspect.policy import checked_actions, load_policy
 from corl_inspect.rollout import first_episodes
 from corl_inspect.run_info import git_revision
 from corl_inspect.run_folder import EPISODES_FILE, EVAL_DIR, SUMMARY_JSON, SUMMARY_MD, RunFolder
@@ -31,8 +31,7 @@ from corl_inspect.files import write_csv, write_text
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),
                  seed: int | None = None, reps: int = 10_000, actions: str = "mean",
                  printer: Callable[[str], None] = print) -> dict[str, Any]:
-    if actions not in ACTIONS:
-        raise ValueError(f"actions must be one of {', '.join(ACTIONS)}, got {actions!r}")
+    checked_actions(actions)  # before anything loads
     run = RunFolder(Path(run_dir))
     plan = run.load_plan(checkpoint)  # a run folder, every checkpoint complete, before anything loads
     printer(plan.describe())
