@@ -171,3 +171,16 @@ def test_a_plugin_going_bad_later_is_caught_by_always_and_not_by_first(tmp_path)
     always.step(np.zeros((2, 3)))
     with pytest.raises(PluginOutputError, match=r"env\.sensors\.late \(plugin 'late_bad_sensor'\).*outside"):
         always.step(np.zeros((2, 3)))
+
+
+def test_approach_sensor_observes_range_and_range_rate_of_the_raw_state():
+    """The approach sensor's observation slices, against |p| and p.v/|p| from the raw state in info."""
+    from corl_inspect.api import make_env
+    env = make_env(EXPERIMENTS / "tuned_binary_rta_shadow_approach.yaml", num_envs=4)
+    obs, info = env.reset(seed=5)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.tile(env.single_action_space.sample(), (4, 1)))
+    p, v = info["position"], info["velocity"]
+    distance = np.sqrt((p ** 2).sum(axis=1))
+    np.testing.assert_allclose(obs[:, -2], distance / 100, rtol=1e-6)
+    np.testing.assert_allclose(obs[:, -1], 2.0 * (p * v).sum(axis=1) / distance, rtol=1e-5, atol=1e-7)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from plugins.inspection.geometry import in_view, norm_rows, ray_sphere_hits
+from plugins.inspection.geometry import in_view, norm_rows, range_rate, ray_sphere_hits
 from plugins.inspection.initial_conditions import direction_from_angles
 from plugins.inspection.illumination import binary_lit
 from plugins.inspection.points import deserno_points
@@ -116,3 +116,14 @@ def test_vector_helpers_equal_numpys_own_forms_to_the_bit():
 def test_deserno_rejects_nonpositive_counts(bad):
     with pytest.raises(ValueError):
         deserno_points(bad, R)
+
+
+def test_range_rate_is_the_derivative_of_the_distance():
+    """Independent reference: a central difference of |p + v t| along straight-line motion."""
+    rng = np.random.default_rng(3)
+    p, v = rng.normal(0, 50, (1000, 3)), rng.normal(0, 0.3, (1000, 3))
+    h = 1e-3
+    numeric = (np.linalg.norm(p + h * v, axis=1) - np.linalg.norm(p - h * v, axis=1)) / (2 * h)
+    np.testing.assert_allclose(range_rate(p, v), numeric, rtol=1e-6, atol=1e-9)
+    head_on = range_rate(np.array([[30.0, 0, 0], [0, 0, 0]]), np.array([[-0.4, 0.1, 0], [1.0, 0, 0]]))
+    np.testing.assert_array_equal(head_on, [-0.4, 0.0])  # closing at 0.4 m/s; at the origin 0, not NaN

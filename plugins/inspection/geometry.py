@@ -25,6 +25,13 @@ def norm_rows(a: np.ndarray) -> np.ndarray:
     return np.sqrt(dot_rows(a, a))
 
 
+def range_rate(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+    """(E,) m/s: d|p|/dt = p.v / |p| for positions (E, 3) m and velocities (E, 3) m/s; negative
+    while closing on the origin, 0 at the origin itself (where it is undefined)."""
+    distance = norm_rows(positions)
+    return np.divide(dot_rows(positions, velocities), distance, out=np.zeros_like(distance), where=distance > 0)
+
+
 def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> np.ndarray:
     """Perception cone of a sensor pointed at the chief's centre, (E, N) bool.
 
