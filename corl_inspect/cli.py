@@ -4,7 +4,7 @@
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
     corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
-    corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--set KEY=VALUE ...]
+    corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--seeds S ...] [--set KEY=VALUE ...]
         [--actions mean|sampled]
     corl-inspect report RUN_DIR
     corl-inspect pool EVAL_DIR EVAL_DIR [...] --output DIR       evaluations of disjoint seeds as one summary
@@ -119,7 +119,7 @@ def _evaluate(args) -> int:
 
     for run_dir in _run_dirs(args):
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
-                     seed=args.seed, reps=args.bootstrap_reps, actions=args.actions)
+                     seed=args.seed, reps=args.bootstrap_reps, actions=args.actions, seeds=args.seeds)
     return 0
 
 
@@ -200,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override the evaluation env (after training.evaluation.overrides)")
     ev.add_argument("--seed", type=int, help="seed of the starts (default: training.evaluation.seed)")
+    ev.add_argument("--seeds", type=int, nargs="+", metavar="S",
+                    help="only these seeds (default: every seed folder; the others may still be training)")
     ev.add_argument("--bootstrap-reps", type=int, default=10_000, help="bootstrap resamples (default 10000)")
     ev.add_argument("--actions", choices=["mean", "sampled"], default="mean",
                     help="the policy's Gaussian mean (default, deterministic) or actions drawn from it")

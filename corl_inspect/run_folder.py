@@ -27,7 +27,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 import yaml
 
@@ -294,8 +294,9 @@ class RunFolder:
         """Where `train --output OUTPUT` puts an experiment's run."""
         return cls(Path(output).resolve() / experiment_name)
 
-    def seeds(self) -> list[SeedFolder]:
-        """The seed folders (`seed_<s>/experiment.yaml`), by seed; an error if there are none."""
+    def seeds(self, only: Sequence[int] | None = None) -> list[SeedFolder]:
+        """The seed folders (`seed_<s>/experiment.yaml`), by seed; an error if there are none.
+        `only`: those of these seeds, each of which must be there (an error naming the ones that are)."""
         if not self.path.is_dir():
             raise ExperimentError("run folder not found", given=str(self.path),
                                   allowed="a folder written by corl-inspect train")
@@ -307,17 +308,26 @@ class RunFolder:
         if not seeds:
             raise ExperimentError(f"not a run folder: no seed_<s>/{EXPERIMENT_FILE} inside", given=str(self.path),
                                   allowed="RUNS/<experiment> as written by corl-inspect train")
-        return sorted(seeds, key=lambda s: s.seed)
+        seeds = sorted(seeds, key=lambda s: s.seed)
+        if only is None:
+            return seeds
+        missing = sorted(set(only) - {s.seed for s in seeds})
+        if missing:
+            raise ExperimentError(f"no seed folder ({SEED_PREFIX}<s>/{EXPERIMENT_FILE}) for seed(s) "
+                                  f"{', '.join(map(str, missing))}", file=str(self.path), key="--seeds",
+                                  given=list(only), allowed="the run's seeds: " + ", ".join(str(s.seed) for s in seeds))
+        return [s for s in seeds if s.seed in set(only)]
 
-    def load_plan(self, which: str = "final") -> "LoadPlan":
+    def load_plan(self, which: str = "final", only: Sequence[int] | None = None) -> "LoadPlan":
         """Check that this is a run folder before anything in it is imported or unpickled: each
         seed's run_info.json and experiment.yaml (read as data) agree on the seed and the
-        experiment, and each chosen checkpoint has RLlib's layout; returns what loading will read."""
-        return LoadPlan(self, {s.seed: check_checkpoint(s.checkpoint(which)) for s in self.checked_seeds()})
+        experiment, and each chosen checkpoint has RLlib's layout; returns what loading will read.
+        `only`: these seeds' checkpoints (the others may still be training)."""
+        return LoadPlan(self, {s.seed: check_checkpoint(s.checkpoint(which)) for s in self.checked_seeds(only)})
 
-    def checked_seeds(self) -> list[SeedFolder]:
-        """`seeds()`, each checked (`SeedFolder.check`), all of one experiment."""
-        seeds = self.seeds()
+    def checked_seeds(self, only: Sequence[int] | None = None) -> list[SeedFolder]:
+        """`seeds(only)`, each checked (`SeedFolder.check`), all of one experiment."""
+        seeds = self.seeds(only)
         kinds = {s.folder.name: (s.check(), tuple(s.plugin_modules())) for s in seeds}
         if len(set(kinds.values())) > 1:  # one experiment, one set of imports (what describe() says)
             shown = "; ".join(f"{folder}: {name}, plugins {list(plugins)}" for folder, (name, plugins) in kinds.items())

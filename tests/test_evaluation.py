@@ -329,3 +329,21 @@ def test_a_broken_evaluation_summary_is_one_clear_error_in_compare_and_pool(tmp_
     assert main(["pool", str(folder), str(folder), "--output", str(tmp_path / "pooled")]) == 2
     assert "summary.json: " in capsys.readouterr().err
     assert not (tmp_path / "compare").exists() and not (tmp_path / "pooled").exists()
+
+
+def test_chosen_seeds_are_evaluated_alone_while_the_others_lack_checkpoints(evaluated, tmp_path, capsys):
+    """`--seeds 1`: the same episodes as a run folder holding seed 1 alone, although seed 0 has no
+    final checkpoint (still training); a seed the run lacks is one error naming those it has."""
+    run = tmp_path / "chosen" / "smoke"
+    shutil.copytree(evaluated[0], run, ignore=shutil.ignore_patterns("eval"))
+    alone = (_split_run(run, tmp_path, 1) / "eval" / "episodes.csv").read_text()
+    for checkpoint in (run / "seed_0").glob("checkpoint*"):
+        shutil.rmtree(checkpoint)
+    assert main(["evaluate", str(run), "--episodes", "6", "--bootstrap-reps", "500", "--seeds", "1"]) == 0
+    assert (run / "eval" / "episodes.csv").read_text() == alone
+    assert json.loads((run / "eval" / "summary.json").read_text())["seeds"] == [1]
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--seeds", "1", "7"]) == 2
+    err = capsys.readouterr().err
+    assert "--seeds" in err and "seed(s) 7" in err and "the run's seeds: 0, 1" in err
+    assert main(["evaluate", str(run)]) == 2  # every seed: seed 0's missing checkpoint is the error

@@ -30,12 +30,13 @@ from corl_inspect.files import write_csv, write_text
 
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),
                  seed: int | None = None, reps: int = 10_000, actions: str = "mean",
-                 printer: Callable[[str], None] = print) -> dict[str, Any]:
+                 seeds: Sequence[int] | None = None, printer: Callable[[str], None] = print) -> dict[str, Any]:
+    """Every seed's (or `seeds`') frozen policy on the same seeded starts, into RUN/eval/."""
     checked_actions(actions)  # before anything loads
     run = RunFolder(Path(run_dir))
-    plan = run.load_plan(checkpoint)  # a run folder, every checkpoint complete, before anything loads
+    plan = run.load_plan(checkpoint, seeds)  # a run folder, every chosen checkpoint complete, before anything loads
     printer(plan.describe())
-    seeds, chosen = run.seeds(), plan.checkpoints
+    seeds, chosen = run.seeds(seeds), plan.checkpoints
     # the env each seed is evaluated in (its own file, the evaluation overrides, then `overrides`)
     experiments = {s.seed: evaluation_experiment(s.experiment(), overrides) for s in seeds}
     first = experiments[seeds[0].seed]  # its metrics (a filter added by an override included) head the summary
