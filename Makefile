@@ -140,6 +140,16 @@ safety-row-b-%: install
 # `make safety-shadow-tuned_binary_rta_shadow_growing`.
 safety-shadow-%: install
 	$(call trained_and_evaluated,$*,runs/row_shadow,$*_with_rta,env.filters.rta.shadow=false)
+# Issue 10's aim with a braking margin: trained against a wider crash radius than the paper's,
+# into runs/row_shadow, evaluated alone and guarded against the paper's 15 m (the crash buffer
+# 5 m): `make safety-margin-tuned_binary_rta_shadow_margin` (two seeds: TRAIN_ARGS="--seeds 0 1").
+PAPER_CRASH := --set env.dones.crash.buffer=5.0
+safety-margin-%: install
+	$(VENV)/bin/corl-inspect train experiments/$*.yaml --output runs/row_shadow \
+	  $$([ -d runs/row_shadow/$* ] && echo --resume) $(TRAIN_ARGS)
+	$(call evaluated_into,runs/row_shadow/$*,$*,$(PAPER_CRASH))
+	$(call progress_into,runs/row_shadow/$*,$*)
+	$(call evaluated_into,runs/row_shadow/$*,$*_with_rta,$(PAPER_CRASH) --set env.filters.rta.shadow=false)
 
 # Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
 # tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25
