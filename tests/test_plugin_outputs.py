@@ -184,3 +184,16 @@ def test_approach_sensor_observes_range_and_range_rate_of_the_raw_state():
     distance = np.sqrt((p ** 2).sum(axis=1))
     np.testing.assert_allclose(obs[:, -2], distance / 100, rtol=1e-6)
     np.testing.assert_allclose(obs[:, -1], 2.0 * (p * v).sum(axis=1) / distance, rtol=1e-5, atol=1e-7)
+
+
+def test_closest_approach_sensor_observes_the_coasting_path_of_the_raw_state():
+    """The closest-approach observation slices, against a direct statement from the raw state."""
+    from corl_inspect.api import make_env
+    env = make_env(EXPERIMENTS / "tuned_binary_rta_shadow_closest.yaml", num_envs=4)
+    obs, info = env.reset(seed=6)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.tile(env.single_action_space.sample(), (4, 1)))
+    p, v = info["position"], info["velocity"]
+    t = np.clip(-(p * v).sum(axis=1) / (v * v).sum(axis=1), 0.0, 300.0)
+    np.testing.assert_allclose(obs[:, -2], np.linalg.norm(p + v * t[:, None], axis=1) / 100, rtol=1e-6)
+    np.testing.assert_allclose(obs[:, -1], t / 300, rtol=1e-6, atol=1e-7)

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from plugins.inspection.geometry import in_view, norm_rows, range_rate, ray_sphere_hits
+from plugins.inspection.geometry import closest_approach, in_view, norm_rows, range_rate, ray_sphere_hits
 from plugins.inspection.initial_conditions import direction_from_angles
 from plugins.inspection.illumination import binary_lit
 from plugins.inspection.points import deserno_points
@@ -127,3 +127,23 @@ def test_range_rate_is_the_derivative_of_the_distance():
     np.testing.assert_allclose(range_rate(p, v), numeric, rtol=1e-6, atol=1e-9)
     head_on = range_rate(np.array([[30.0, 0, 0], [0, 0, 0]]), np.array([[-0.4, 0.1, 0], [1.0, 0, 0]]))
     np.testing.assert_array_equal(head_on, [-0.4, 0.0])  # closing at 0.4 m/s; at the origin 0, not NaN
+
+
+def test_closest_approach_is_the_least_distance_on_the_coasting_line():
+    """Independent reference: the least of |p + v t| over a fine grid of t in [0, horizon]."""
+    rng = np.random.default_rng(4)
+    p, v = rng.normal(0, 50, (500, 3)), rng.normal(0, 0.3, (500, 3))
+    v[:5] = 0.0  # at rest: the distance now, at t = 0
+    horizon = 300.0
+    grid = np.linspace(0.0, horizon, 30001)
+    distances = np.linalg.norm(p[:, None, :] + v[:, None, :] * grid[None, :, None], axis=2)
+    distance, time = closest_approach(p, v, horizon)
+    np.testing.assert_allclose(distance, distances.min(axis=1), rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(time, grid[distances.argmin(axis=1)], atol=2 * horizon / 30000)
+    # head-on from 40 m at 0.3 m/s: through the centre at 133 s; a fly-by with as much sideways
+    # speed: closest at (20, 20, 0) m, 66.7 s from now
+    distance, time = closest_approach(np.array([[40.0, 0, 0], [40.0, 0, 0]]), np.array([[-0.3, 0, 0], [-0.3, 0.3, 0]]),
+                                      horizon)
+    np.testing.assert_allclose(distance, [0.0, 20 * np.sqrt(2)], atol=1e-12)
+    np.testing.assert_allclose(time, [40 / 0.3, 20 / 0.3])
+    np.testing.assert_array_equal(closest_approach(np.array([[40.0, 0, 0]]), np.array([[0.3, 0, 0]]), horizon)[1], [0.0])

@@ -1,7 +1,7 @@
 """The spacecraft-inspection domain: CW simulator, thrusters, run time assurance, camera with
 illumination, uninspected-cluster and approach sensors, rewards and dones."""
 from plugins.inspection.actuators import Thrusters
-from plugins.inspection.approach import Approach
+from plugins.inspection.approach import Approach, ClosestApproach
 from plugins.inspection.camera import InspectionCamera
 from plugins.inspection.cluster_sensor import UninspectedCluster
 from plugins.inspection.dones import AllInspected, Crash, Lost
@@ -16,6 +16,7 @@ PLUGINS = (
     InspectionCamera,
     UninspectedCluster,
     Approach,
+    ClosestApproach,
     ObservedPoints,
     DeltaVPenalty,
     Crash,

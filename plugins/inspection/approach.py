@@ -1,4 +1,5 @@
-"""Range and range rate to the chief's centre: the closing motion a braking decision turns on."""
+"""The closing motion a braking decision turns on: range and range rate to the chief's centre, and the
+closest approach of the coasting path."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,7 +7,7 @@ from gymnasium import spaces
 from pydantic import Field
 
 from corl_inspect.plugin import Params, Sensor, SignalRef, Signals, read_signal
-from plugins.inspection.geometry import norm_rows, range_rate
+from plugins.inspection.geometry import closest_approach, norm_rows, range_rate
 
 
 class ApproachParams(Params):
@@ -34,3 +35,32 @@ class Approach(Sensor):
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
         position, velocity = read_signal(signals, self.params.position), read_signal(signals, self.params.velocity)
         return {"range": norm_rows(position), "range_rate": range_rate(position, velocity)}
+
+
+class ClosestApproachParams(ApproachParams):
+    horizon: float = Field(gt=0, description="s: how far ahead the coasting path is followed")
+
+
+class ClosestApproach(Sensor):
+    """Outputs `distance` (E,) m, the least distance to the chief's centre if the deputy coasted
+    on a straight line for the next `horizon` s, and `time` (E,) s, when it is reached (0 while
+    moving away). A head-on approach and a fly-by at the same range and closing speed differ here
+    and nowhere else in the state's simple functions: the policies trained in shadow mode crash
+    alone on head-on approaches their critic values like fly-bys (docs/results.md, "Safety").
+    The straight line ignores the CW terms, which bend a path by about n t (0.3 rad at 300 s)."""
+
+    name = "closest_approach"
+    Params = ClosestApproachParams
+
+    @classmethod
+    def inputs(cls, params: ClosestApproachParams) -> dict[str, str]:
+        return {"position": params.position, "velocity": params.velocity}
+
+    def output_spaces(self) -> dict[str, spaces.Box]:
+        return {"distance": spaces.Box(0.0, np.inf, (), np.float64),
+                "time": spaces.Box(0.0, self.params.horizon, (), np.float64)}
+
+    def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
+        distance, time = closest_approach(read_signal(signals, self.params.position),
+                                          read_signal(signals, self.params.velocity), self.params.horizon)
+        return {"distance": distance, "time": time}

@@ -32,6 +32,16 @@ def range_rate(positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
     return np.divide(dot_rows(positions, velocities), distance, out=np.zeros_like(distance), where=distance > 0)
 
 
+def closest_approach(positions: np.ndarray, velocities: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+    """The least distance to the origin (E,) m on the straight path p + v t, 0 <= t <= horizon s,
+    and the time (E,) s it is reached: t = -p.v / |v|^2 clipped to [0, horizon] (0 while moving
+    away, and at rest)."""
+    speed2 = dot_rows(velocities, velocities)
+    time = np.clip(np.divide(-dot_rows(positions, velocities), speed2, out=np.zeros_like(speed2), where=speed2 > 0),
+                   0.0, horizon)
+    return norm_rows(positions + velocities * time[:, None]), time
+
+
 def in_view(points: np.ndarray, positions: np.ndarray, chief_radius: float) -> np.ndarray:
     """Perception cone of a sensor pointed at the chief's centre, (E, N) bool.
 
