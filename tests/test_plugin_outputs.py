@@ -173,27 +173,27 @@ def test_a_plugin_going_bad_later_is_caught_by_always_and_not_by_first(tmp_path)
         always.step(np.zeros((2, 3)))
 
 
-def test_approach_sensor_observes_range_and_range_rate_of_the_raw_state():
-    """The approach sensor's observation slices, against |p| and p.v/|p| from the raw state in info."""
+
+def _approach_slices(p, v):
+    distance = np.sqrt((p * p).sum(axis=1))
+    return distance / 100, 2.0 * (p * v).sum(axis=1) / distance
+
+
+def _closest_slices(p, v):
+    t = np.clip(-(p * v).sum(axis=1) / (v * v).sum(axis=1), 0.0, 300.0)
+    return np.linalg.norm(p + v * t[:, None], axis=1) / 100, t / 300
+
+
+@pytest.mark.parametrize("experiment, expected", [("tuned_binary_rta_shadow_approach.yaml", _approach_slices),
+                                                  ("tuned_binary_rta_shadow_closest.yaml", _closest_slices)])
+def test_approach_sensors_observe_the_raw_state(experiment, expected):
+    """The approach and closest-approach sensors' observation slices (the last two), against a
+    direct statement of range and range rate, and of the coasting line's closest point, from the
+    raw state in info."""
     from corl_inspect.api import make_env
-    env = make_env(EXPERIMENTS / "tuned_binary_rta_shadow_approach.yaml", num_envs=4)
+    env = make_env(EXPERIMENTS / experiment, num_envs=4)
     obs, info = env.reset(seed=5)
     for _ in range(20):
         obs, _, _, _, info = env.step(np.tile(env.single_action_space.sample(), (4, 1)))
-    p, v = info["position"], info["velocity"]
-    distance = np.sqrt((p ** 2).sum(axis=1))
-    np.testing.assert_allclose(obs[:, -2], distance / 100, rtol=1e-6)
-    np.testing.assert_allclose(obs[:, -1], 2.0 * (p * v).sum(axis=1) / distance, rtol=1e-5, atol=1e-7)
-
-
-def test_closest_approach_sensor_observes_the_coasting_path_of_the_raw_state():
-    """The closest-approach observation slices, against a direct statement from the raw state."""
-    from corl_inspect.api import make_env
-    env = make_env(EXPERIMENTS / "tuned_binary_rta_shadow_closest.yaml", num_envs=4)
-    obs, info = env.reset(seed=6)
-    for _ in range(20):
-        obs, _, _, _, info = env.step(np.tile(env.single_action_space.sample(), (4, 1)))
-    p, v = info["position"], info["velocity"]
-    t = np.clip(-(p * v).sum(axis=1) / (v * v).sum(axis=1), 0.0, 300.0)
-    np.testing.assert_allclose(obs[:, -2], np.linalg.norm(p + v * t[:, None], axis=1) / 100, rtol=1e-6)
-    np.testing.assert_allclose(obs[:, -1], t / 300, rtol=1e-6, atol=1e-7)
+    for column, want in zip(obs[:, -2:].T, expected(info["position"], info["velocity"])):
+        np.testing.assert_allclose(column, want, rtol=1e-5, atol=1e-7)

@@ -15,7 +15,19 @@ class ApproachParams(Params):
     velocity: SignalRef = Field(description="deputy velocity, m/s, e.g. velocity.value")
 
 
-class Approach(Sensor):
+class _MotionSensor(Sensor):
+    """A sensor of the deputy's position (E, 3) m and velocity (E, 3) m/s, read from the signals
+    its parameters name."""
+
+    @classmethod
+    def inputs(cls, params: ApproachParams) -> dict[str, str]:
+        return {"position": params.position, "velocity": params.velocity}
+
+    def motion(self, signals: Signals) -> tuple[np.ndarray, np.ndarray]:
+        return read_signal(signals, self.params.position), read_signal(signals, self.params.velocity)
+
+
+class Approach(_MotionSensor):
     """Outputs `range` (E,) m = |p| and `range_rate` (E,) m/s = d|p|/dt = p.v / |p|, negative
     while the deputy closes on the chief. Both are functions of the state a network sees as six
     Cartesian values already; given as two, the one distance and speed that decide a crash are
@@ -24,16 +36,12 @@ class Approach(Sensor):
     name = "approach"
     Params = ApproachParams
 
-    @classmethod
-    def inputs(cls, params: ApproachParams) -> dict[str, str]:
-        return {"position": params.position, "velocity": params.velocity}
-
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"range": spaces.Box(0.0, np.inf, (), np.float64),
                 "range_rate": spaces.Box(-np.inf, np.inf, (), np.float64)}
 
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
-        position, velocity = read_signal(signals, self.params.position), read_signal(signals, self.params.velocity)
+        position, velocity = self.motion(signals)
         return {"range": norm_rows(position), "range_rate": range_rate(position, velocity)}
 
 
@@ -41,7 +49,7 @@ class ClosestApproachParams(ApproachParams):
     horizon: float = Field(gt=0, description="s: how far ahead the coasting path is followed")
 
 
-class ClosestApproach(Sensor):
+class ClosestApproach(_MotionSensor):
     """Outputs `distance` (E,) m, the least distance to the chief's centre if the deputy coasted
     on a straight line for the next `horizon` s, and `time` (E,) s, when it is reached (0 while
     moving away). A head-on approach and a fly-by at the same range and closing speed differ here
@@ -52,15 +60,10 @@ class ClosestApproach(Sensor):
     name = "closest_approach"
     Params = ClosestApproachParams
 
-    @classmethod
-    def inputs(cls, params: ClosestApproachParams) -> dict[str, str]:
-        return {"position": params.position, "velocity": params.velocity}
-
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"distance": spaces.Box(0.0, np.inf, (), np.float64),
                 "time": spaces.Box(0.0, self.params.horizon, (), np.float64)}
 
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
-        distance, time = closest_approach(read_signal(signals, self.params.position),
-                                          read_signal(signals, self.params.velocity), self.params.horizon)
+        distance, time = closest_approach(*self.motion(signals), self.params.horizon)
         return {"distance": distance, "time": time}
