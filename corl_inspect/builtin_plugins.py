@@ -1,5 +1,6 @@
-"""Domain-free plugins every experiment may use: copy a state, scale a signal, a time limit,
-a reward paid when a done fires, a reward proportional to a signal."""
+"""Domain-free plugins every experiment may use: copy a state, scale a signal, a time limit, an
+end when a signal exceeds a bound, a reward paid when a done fires, a reward proportional to a
+signal."""
 from __future__ import annotations
 
 from typing import Literal, Union
@@ -139,14 +140,44 @@ class WeightedSignal(ReadsSource, Reward):
 
     def __init__(self, params: WeightedSignalParams, context: BuildContext) -> None:
         super().__init__(params, context)
-        source, field = params.source.split(".", 1)
-        shape = context.signal_spaces[source][field].shape
-        if shape != ():
-            raise ParameterError(f"the signal is not one number per copy (its shape per copy is {shape})", "source",
-                                 given=params.source, allowed="an (E,) signal: one number or flag per copy")
+        check_scalar_signal(params.source, context)
 
     def compute(self, signals: Signals, dones: dict[str, np.ndarray]) -> np.ndarray:
         return self.params.weight * read_signal(signals, self.params.source).astype(np.float64)
 
 
-PLUGINS = (SimState, Scaled, MaxSteps, DoneReward, WeightedSignal)
+def check_scalar_signal(ref: str, context: BuildContext) -> None:
+    """A ParameterError on `source` unless the signal `ref` is one number per copy."""
+    source, field = ref.split(".", 1)
+    shape = context.signal_spaces[source][field].shape
+    if shape != ():
+        raise ParameterError(f"the signal is not one number per copy (its shape per copy is {shape})", "source",
+                             given=ref, allowed="an (E,) signal: one number or flag per copy")
+
+
+class SignalAboveParams(Params):
+    source: SignalRef = Field(description="an (E,) signal, e.g. a filter's proposed_correction")
+    above: float = Field(description="the episode ends on the step the signal exceeds this (strictly)")
+    enabled: bool = Field(True, description="false: never fires (an evaluation without this ending)")
+
+
+class SignalAbove(ReadsSource, Done):
+    """Ends an episode (terminal, not a truncation) on the step an (E,) signal exceeds `above`:
+    for example the step on which a safety filter would have had to correct the command, so
+    that leaving the filter's safe set ends a training episode as a crash does."""
+
+    name = "signal_above"
+    Params = SignalAboveParams
+    tunable = ("above", "enabled")
+
+    def __init__(self, params: SignalAboveParams, context: BuildContext) -> None:
+        super().__init__(params, context)
+        check_scalar_signal(params.source, context)
+
+    def check(self, signals: Signals) -> np.ndarray:
+        if not self.params.enabled:
+            return np.zeros(self.num_envs, dtype=bool)
+        return read_signal(signals, self.params.source) > self.params.above
+
+
+PLUGINS = (SimState, Scaled, MaxSteps, DoneReward, WeightedSignal, SignalAbove)

@@ -5,7 +5,7 @@ import pytest
 from corl_inspect import ExperimentError, ExperimentEnv, load_experiment, make_env
 from plugins.inspection.cw_dynamics import cw_free_motion
 from plugins.inspection.points import deserno_points
-from tests.conftest import BINARY
+from tests.conftest import BINARY, EXPERIMENTS
 
 R = 10.0
 
@@ -199,3 +199,33 @@ def test_action_magnitude_shares_split_the_l1_sum_by_command_size():
 
     actions = np.array([[0.005, -0.02, 0.5], [1.0, -0.0, 0.075]])
     np.testing.assert_allclose(shares(actions), np.array([0.005, 0.02, 0.075, 0.0, 1.5]) / 1.6)
+
+
+@pytest.mark.parametrize("above", [0.0, 0.5])
+def test_signal_above_ends_the_episode_on_the_first_step_the_signal_exceeds_its_bound(above):
+    """The wall of tuned_binary_rta_shadow_wall: each episode ends, terminal and with its -1, on
+    the first step whose proposed correction (read from info, the raw signal) exceeds `above`,
+    and not before; switched off (the evaluations), it never fires."""
+    path = EXPERIMENTS / "tuned_binary_rta_shadow_wall.yaml"
+    wall = [f"env.dones.unsafe.above={above}", "env.info.proposed=rta.proposed_correction"]
+    env = make_env(load_experiment(path, wall), num_envs=16, seed=3)
+    env.reset(seed=3)
+    rng, ended, resetting = np.random.default_rng(3), 0, np.zeros(16, dtype=bool)
+    for _ in range(40):
+        _, _, terminated, truncated, info = env.step(rng.normal(0, 0.2, (16, 3)))
+        stepped = ~resetting  # gymnasium's next-step autoreset: a copy that ended only restarts now
+        exceeds = info["proposed"] > above
+        unsafe = info["outcome"] == "unsafe"
+        earlier = np.isin(info["outcome"], ["crash", "lost", "success"])  # named first where both fire
+        np.testing.assert_array_equal(unsafe[stepped], (exceeds & ~earlier)[stepped])
+        assert terminated[unsafe].all() and not truncated[unsafe].any()
+        np.testing.assert_array_equal(info["reward_terms"]["unsafe"], np.where(unsafe, -1.0, 0.0))
+        ended += unsafe.sum()
+        resetting = terminated | truncated
+    assert ended > 0
+    off = make_env(load_experiment(path, [*wall, "env.dones.unsafe.enabled=false"]), num_envs=16, seed=3)
+    off.reset(seed=3)
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        _, _, _, _, info = off.step(rng.normal(0, 0.2, (16, 3)))
+        assert not (info["outcome"] == "unsafe").any()
