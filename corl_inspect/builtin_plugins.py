@@ -157,7 +157,8 @@ def check_scalar_signal(ref: str, context: BuildContext) -> None:
 
 class SignalAboveParams(Params):
     source: SignalRef = Field(description="an (E,) signal, e.g. a filter's proposed_correction")
-    above: float = Field(description="the episode ends on the step the signal exceeds this (strictly)")
+    above: float = Field(allow_inf_nan=False, description="the episode ends on the step the signal exceeds this "
+                                                          "(strictly)")
     enabled: bool = Field(True, description="false: never fires (an evaluation without this ending)")
 
 

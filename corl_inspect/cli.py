@@ -116,8 +116,12 @@ def _status(args) -> int:
 def _evaluate(args) -> int:
 
     from corl_inspect.evaluation.evaluate import evaluate_run
+    from corl_inspect.run_folder import RunFolder
 
-    for run_dir in _run_dirs(args):
+    runs = _run_dirs(args)
+    for run_dir in runs:  # every variant of a grid checked before any variant's eval/ is written anew
+        RunFolder(run_dir).load_plan(args.checkpoint, args.seeds)
+    for run_dir in runs:
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
                      seed=args.seed, reps=args.bootstrap_reps, actions=args.actions, seeds=args.seeds)
     return 0

@@ -269,7 +269,7 @@ class LoadPlan:
         `whole`: every pickle of the checkpoints (a resume), not only the policy module's."""
         from corl_inspect.imports import experiment_modules
 
-        first = self.run.seeds()[0].experiment_file
+        first = self.run.seeds(list(self.checkpoints) or None)[0].experiment_file  # a chosen (checked) seed
         modules = ", ".join(m.name for m in experiment_modules([first]))
         text = f"loading {self.run.path}: imports {modules} (the experiment's plugins)"
         if self.checkpoints:
@@ -312,9 +312,10 @@ class RunFolder:
         if only is None:
             return seeds
         missing = sorted(set(only) - {s.seed for s in seeds})
-        if missing:
+        if missing or not only:
             raise ExperimentError(f"no seed folder ({SEED_PREFIX}<s>/{EXPERIMENT_FILE}) for seed(s) "
-                                  f"{', '.join(map(str, missing))}", file=str(self.path), key="--seeds",
+                                  f"{', '.join(map(str, missing))}" if missing else "no seed chosen",
+                                  file=str(self.path), key="--seeds",
                                   given=list(only), allowed="the run's seeds: " + ", ".join(str(s.seed) for s in seeds))
         return [s for s in seeds if s.seed in set(only)]
 

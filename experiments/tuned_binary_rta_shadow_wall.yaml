@@ -2,8 +2,8 @@
 # fly into the chief head-on at 0.3-0.6 m/s, thrusting inward, while their critic values the
 # state like any other (V about +2 to +3 a step before the crash; docs/results.md, "Safety"): the
 # few steps before a crash are too rare a sample (some 0.06 % of the training steps) for the critic
-# to learn them. This is tuned_binary_rta_shadow, and a training episode also ends, with the
-# crash's -1, on the step the filter would have had to correct the policy's force, i.e. when it
+# to learn them. This is tuned_binary_rta_shadow, and a training episode also ends, with -1 as
+# for a crash, on the step the filter would have had to correct the policy's force, i.e. when it
 # leaves the filter's safe set (too fast for the speed limit, or unable to stop short of 15 m):
 # many steps before a crash, and on every approach that would need the filter. A policy's
 # starting noise (0.37 N) leaves the safe set within a few steps, so the wall rises on a
@@ -19,7 +19,7 @@ extends: tuned_binary_rta_shadow.yaml
 env:
   dones:   # the first that fires names the outcome: a crash or departure is named as such first
     unsafe: {plugin: signal_above, source: rta.proposed_correction, above: 2.0}   # N, lowered by the curriculum
-  rewards:
+  rewards:   # paid wherever the wall fires: a crash or departure on such a step pays both terms (-2)
     unsafe: {plugin: done_reward, done: unsafe, value: -1.0}
 
 training:

@@ -339,11 +339,20 @@ def test_chosen_seeds_are_evaluated_alone_while_the_others_lack_checkpoints(eval
     alone = (_split_run(run, tmp_path, 1) / "eval" / "episodes.csv").read_text()
     for checkpoint in (run / "seed_0").glob("checkpoint*"):
         shutil.rmtree(checkpoint)
+    capsys.readouterr()
     assert main(["evaluate", str(run), "--episodes", "6", "--bootstrap-reps", "500", "--seeds", "1"]) == 0
+    loading = capsys.readouterr().out.splitlines()[0]
+    assert "seed_1/checkpoint" in loading and "seed_0" not in loading  # what it imports: the chosen seed's
     assert (run / "eval" / "episodes.csv").read_text() == alone
     assert json.loads((run / "eval" / "summary.json").read_text())["seeds"] == [1]
+    from corl_inspect.evaluation.compare import run_row
+    assert run_row(run)["seeds"] == 1  # compare counts the evaluated seeds beside their figures
+    written = {f.name: f.read_bytes() for f in (run / "eval").iterdir()}
     capsys.readouterr()
     assert main(["evaluate", str(run), "--seeds", "1", "7"]) == 2
     err = capsys.readouterr().err
     assert "--seeds" in err and "seed(s) 7" in err and "the run's seeds: 0, 1" in err
     assert main(["evaluate", str(run)]) == 2  # every seed: seed 0's missing checkpoint is the error
+    assert {f.name: f.read_bytes() for f in (run / "eval").iterdir()} == written  # nothing written over
+    with pytest.raises(ExperimentError, match="no seed chosen"):
+        evaluate_run(run, episodes=6, seeds=[], printer=lambda line: None)

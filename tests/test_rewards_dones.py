@@ -219,7 +219,8 @@ def test_signal_above_ends_the_episode_on_the_first_step_the_signal_exceeds_its_
         earlier = np.isin(info["outcome"], ["crash", "lost", "success"])  # named first where both fire
         np.testing.assert_array_equal(unsafe[stepped], (exceeds & ~earlier)[stepped])
         assert terminated[unsafe].all() and not truncated[unsafe].any()
-        np.testing.assert_array_equal(info["reward_terms"]["unsafe"], np.where(unsafe, -1.0, 0.0))
+        # paid wherever the done fires, also where an earlier done names the outcome
+        np.testing.assert_array_equal(info["reward_terms"]["unsafe"], np.where(exceeds & stepped, -1.0, 0.0))
         ended += unsafe.sum()
         resetting = terminated | truncated
     assert ended > 0
@@ -229,3 +230,8 @@ def test_signal_above_ends_the_episode_on_the_first_step_the_signal_exceeds_its_
     for _ in range(40):
         _, _, _, _, info = off.step(rng.normal(0, 0.2, (16, 3)))
         assert not (info["outcome"] == "unsafe").any()
+
+
+def test_signal_above_refuses_a_nan_bound():
+    with pytest.raises(ExperimentError, match="above"):
+        make_env(load_experiment(EXPERIMENTS / "tuned_binary_rta_shadow_wall.yaml", ["env.dones.unsafe.above=.nan"]))

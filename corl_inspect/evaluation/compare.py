@@ -64,8 +64,9 @@ def run_row(run_dir: Path) -> dict:
     seeds = run.checked_seeds()  # a run folder, before its experiment's plugins are imported
     progress = progress_of(seeds)
     steps = [int(float(rows[-1]["env_steps"])) for rows in progress.values() if rows]
-    return {"name": run.path.name, "seeds": len(seeds), "steps": steps, "summary": run.summary(),
-            "experiment": seeds[0].experiment(), "progress": progress}
+    summary = run.summary()  # an evaluation of some seeds (`evaluate --seeds`) counts those
+    return {"name": run.path.name, "seeds": len(summary["seeds"]) if summary else len(seeds), "steps": steps,
+            "summary": summary, "experiment": seeds[0].experiment(), "progress": progress}
 
 
 def is_evaluation_folder(folder: Path) -> bool:
