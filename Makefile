@@ -118,16 +118,17 @@ safety-row-a: install
 safety-row-a-%: install
 	$(call row_a,$*)
 
-# $(call trained_and_evaluated,EXPERIMENT,RUNS,OTHER,SET): EXPERIMENT trained into RUNS (10 seeds x
-# 2 M env steps, going on from its checkpoints if a run is there, so a study stopped by the end of
-# a session carries on), evaluated as trained into results/safety/EXPERIMENT (with each seed's
-# progress) and with --set SET into results/safety/OTHER (100 episodes per seed each).
+# $(call trained_and_evaluated,EXPERIMENT,RUNS,OTHER,SET[,BOTH]): EXPERIMENT trained into RUNS (10
+# seeds x 2 M env steps, going on from its checkpoints if a run is there, so a study stopped by the
+# end of a session carries on), evaluated as trained into results/safety/EXPERIMENT (with each
+# seed's progress) and with --set SET into results/safety/OTHER (100 episodes per seed each);
+# BOTH: evaluate options given to both evaluations.
 define trained_and_evaluated
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output $(2) \
 	  $$([ -d $(2)/$(1) ] && echo --resume) $(TRAIN_ARGS)
-	$(call evaluated_into,$(2)/$(1),$(1),)
+	$(call evaluated_into,$(2)/$(1),$(1),$(5))
 	$(call progress_into,$(2)/$(1),$(1))
-	$(call evaluated_into,$(2)/$(1),$(3),--set $(4))
+	$(call evaluated_into,$(2)/$(1),$(3),$(5) --set $(4))
 endef
 # Issue 10, row (b): the filter in the loop during training, into runs/row_b, evaluated as trained
 # and with the filter switched off (<experiment>_without_rta). About 2 hours of both cores per
@@ -145,11 +146,7 @@ safety-shadow-%: install
 # 5 m): `make safety-margin-tuned_binary_rta_shadow_margin` (two seeds: TRAIN_ARGS="--seeds 0 1").
 PAPER_CRASH := --set env.dones.crash.buffer=5.0
 safety-margin-%: install
-	$(VENV)/bin/corl-inspect train experiments/$*.yaml --output runs/row_shadow \
-	  $$([ -d runs/row_shadow/$* ] && echo --resume) $(TRAIN_ARGS)
-	$(call evaluated_into,runs/row_shadow/$*,$*,$(PAPER_CRASH))
-	$(call progress_into,runs/row_shadow/$*,$*)
-	$(call evaluated_into,runs/row_shadow/$*,$*_with_rta,$(PAPER_CRASH) --set env.filters.rta.shadow=false)
+	$(call trained_and_evaluated,$*,runs/row_shadow,$*_with_rta,env.filters.rta.shadow=false,$(PAPER_CRASH))
 
 # Issue 10, row (a) for Blinn-Phong finished in parts: seeds 0-7 are in results/safety/
 # tuned_blinn_phong_seeds_0_7{,_with_rta} (2026-12-17); this trains seeds 8 and 9 apart (about 25

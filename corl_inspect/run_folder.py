@@ -311,13 +311,14 @@ class RunFolder:
         seeds = sorted(seeds, key=lambda s: s.seed)
         if only is None:
             return seeds
-        missing = sorted(set(only) - {s.seed for s in seeds})
+        chosen = set(only)
+        missing = sorted(chosen - {s.seed for s in seeds})
         if missing or not only:
             raise ExperimentError(f"no seed folder ({SEED_PREFIX}<s>/{EXPERIMENT_FILE}) for seed(s) "
                                   f"{', '.join(map(str, missing))}" if missing else "no seed chosen",
                                   file=str(self.path), key="--seeds",
                                   given=list(only), allowed="the run's seeds: " + ", ".join(str(s.seed) for s in seeds))
-        return [s for s in seeds if s.seed in set(only)]
+        return [s for s in seeds if s.seed in chosen]
 
     def load_plan(self, which: str = "final", only: Sequence[int] | None = None) -> "LoadPlan":
         """Check that this is a run folder before anything in it is imported or unpickled: each
