@@ -15,6 +15,7 @@ from corl_inspect.experiment import Component, Experiment
 from corl_inspect.pipeline import KeyedPlugin, Pipeline
 from corl_inspect.plugin import FILTER_FIELDS, BuildContext, ParameterError, Plugin, missing_members
 from corl_inspect.schema import SECTION_KINDS
+from corl_inspect.teacher import build_teacher
 from corl_inspect.yaml_loader import origin_of
 
 STEP_SPACE = spaces.Box(0, np.iinfo(np.int64).max, (), np.int64)  # signals["episode"]["step"]
@@ -86,8 +87,9 @@ def _filter_spaces(plugin, component: Component, context: BuildContext, experime
     return outputs
 
 
-def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") -> Pipeline:
-    """Build every plugin for `num_envs` copies and wire them into a pipeline."""
+def assemble(experiment: Experiment, num_envs: int, info_level: str = "full", teacher: str | None = None) -> Pipeline:
+    """Build every plugin for `num_envs` copies and wire them into a pipeline; `teacher`: the key
+    of a filter whose imitation target goes into every step's info (`corl_inspect.teacher`)."""
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
     context = BuildContext(num_envs=num_envs, configured=experiment.configured)
@@ -125,8 +127,12 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full") ->
     _check_metrics(experiment, info, context)
     files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
              for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
-    return Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces, info_level,
-                    experiment.check_outputs, files, built_from, experiment.origins)
+    pipeline = Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces,
+                        info_level, experiment.check_outputs, files, built_from, experiment.origins)
+    if teacher is not None:
+        pipeline.teacher = build_teacher(experiment, teacher, sections, context.signal_spaces, pipeline.action_splits,
+                                         num_envs, pipeline.action_space.shape[0])
+    return pipeline
 
 
 def _check_metrics(experiment: Experiment, info: dict[str, tuple[str, str]], context: BuildContext) -> None:

@@ -28,6 +28,7 @@ from corl_inspect.parameter_errors import parameter_error
 from corl_inspect.plugin import ParameterError, Plugin, Signals, SignalSpaces, Simulator
 from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
 from corl_inspect.spaces import concat_boxes
+from corl_inspect.teacher import ACTIVE as TEACHER_ACTIVE, TARGET as TEACHER_TARGET, Teacher
 
 INFO_LEVELS = ("full", "episode")  # full: every env.info quantity and reward term; episode: outcomes only
 
@@ -74,7 +75,7 @@ class Pipeline:
         self.observation_space = concat_boxes(slices)
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
         self._observation_starts = np.concatenate([[0], self._observation_edges[:-1]]).astype(int)
-        self._action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
+        self.action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
@@ -87,6 +88,7 @@ class Pipeline:
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
+        self.teacher: Teacher | None = None  # set by `assemble` where a filter teaches the policy
 
     # --- the two entry points ---------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None):
@@ -94,6 +96,8 @@ class Pipeline:
         started = self._all
         signals = self._act(np.zeros((self.num_envs, self.action_space.shape[0])))
         self._filter(signals, idle=True)
+        if self.teacher is not None:
+            self.teacher.idle()
         self.simulator.reset(started, rng, options)
         self.steps[:] = 0
         obs, _, _, _, info = self._after_motion(started, signals)
@@ -126,7 +130,11 @@ class Pipeline:
         if started.any():
             actions = np.where(started[:, None], 0.0, actions)
         signals = self._act(actions)
-        self._move(self._filter(signals), started, rng)
+        controls = self._filter(signals)
+        if self.teacher is not None:
+            self.teacher.observe(actions, signals)
+            self.teacher.active &= ~started  # a restarting copy's step is its new episode's first: nothing taught
+        self._move(controls, started, rng)
         return self._after_motion(started, signals)
 
     def _after_motion(self, started: np.ndarray, signals: Signals):
@@ -155,7 +163,7 @@ class Pipeline:
 
     def _act(self, actions: np.ndarray) -> Signals:
         """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
-        slices = np.split(actions, self._action_splits, axis=1) if len(self.actuators) > 1 else [actions]
+        slices = np.split(actions, self.action_splits, axis=1) if len(self.actuators) > 1 else [actions]
         signals = {}
         try:
             for a, s in zip(self.actuators, slices):
@@ -302,6 +310,9 @@ class Pipeline:
             info["_" + REWARD_TERMS] = mask
         info["outcome"], info["_outcome"] = self._outcome_names[code], mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
+        if self.teacher is not None:
+            info[TEACHER_TARGET], info["_" + TEACHER_TARGET] = self.teacher.target, mask
+            info[TEACHER_ACTIVE], info["_" + TEACHER_ACTIVE] = self.teacher.active, mask
         raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
         if restart:
             self.episodes.restart(started, raw_terms)

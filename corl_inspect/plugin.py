@@ -173,6 +173,12 @@ class Actuator(Plugin):
     def act(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """(E, k) finite actions -> named control arrays (E, ...)."""
 
+    def action_for(self, controls: dict[str, np.ndarray]) -> np.ndarray:
+        """(E, k) actions whose controls are `controls` (all of this actuator's, by name), the
+        inverse of `act` where one exists. Optional: only a filter that teaches the policy
+        (`algorithm.imitation`) needs it, for the actuators whose controls it filters."""
+        raise NotImplementedError(f"{type(self).__name__} has no action_for (the inverse of act)")
+
 
 class Filter(Plugin):
     """A safety filter between the actuators and the simulator's step (an entry of `env.filters`).
@@ -182,9 +188,14 @@ class Filter(Plugin):
     (`output_spaces()`) are those controls as it passes them on, plus `intervened` (E,) bool and
     `correction` (E,) float, how far it moved the command (`correction_label` says in what);
     every experiment logs both per episode under `<key>_interventions` and `<key>_correction`.
+
+    A filter that can teach the policy (`algorithm.imitation`, docs/training.md) also outputs
+    `allowed_<control>` for each control it filters: what it would pass on were it guarding,
+    also where it lets the desired command through (a shadow mode).
     """
 
     kind = "filter"
+    ALLOWED_PREFIX: ClassVar[str] = "allowed_"
     correction_label: ClassVar[str] = "summed correction"
 
     @abstractmethod

@@ -63,8 +63,10 @@ def progress_columns(experiment: Experiment) -> list[str]:
     columns = [k for k in experiment.episode_columns if k not in experiment.term_metrics]
     per_source = [[f"{source}/{k}" for k in columns] + [f"{source}/rate_{o}" for o in experiment.outcomes]
                   for source in ("train", "eval")]
+    taught = (["learner/imitation_loss", "learner/imitation_active"]  # the teaching filter's term, last minibatch
+              if experiment.algorithm and experiment.algorithm.imitation else [])
     return (PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0]
-            + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms])
+            + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms] + taught)
 
 
 SEED_PREFIX = "seed_"

@@ -30,6 +30,16 @@ class LogStdSchedule(Strict):
         return self.start + fraction * (self.end - self.start)
 
 
+class ImitationSpec(Strict):
+    """A safety filter as the policy's teacher: on every training step where the filter would
+    change the policy's command, the loss also pulls the policy's mean action toward the action
+    of the command the filter would allow, `weight` x the squared distance (action units), averaged
+    over all steps of the minibatch. The filter need not guard meanwhile (its shadow mode)."""
+
+    filter: str = Field(description="key of the teaching filter in env.filters")
+    weight: float = Field(gt=0, allow_inf_nan=False, description="weight of the imitation term in the loss")
+
+
 class AlgorithmSpec(Strict):
     """PPO settings. `rllib` passes anything else through to the PPOConfig method of that
     name, e.g. `rllib: {training: {grad_clip: 0.5}}`, where RLlib itself checks it."""
@@ -61,6 +71,7 @@ class AlgorithmSpec(Strict):
     env_runner: Literal["lean", "rllib"] = Field(
         default="lean", description="sampling's env runner: lean (RLlib's with its per-copy bookkeeping made lean, "
                                     "bit-identical results) or rllib (RLlib's SingleAgentEnvRunner)")
+    imitation: ImitationSpec | None = Field(default=None, description="a filter that teaches the policy; none: PPO alone")
     rllib: dict[str, dict[str, Any]] = Field(default_factory=dict, description="PPOConfig method -> keyword arguments")
 
     @model_validator(mode="after")

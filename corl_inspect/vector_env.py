@@ -20,18 +20,19 @@ class ExperimentVectorEnv(gym.vector.VectorEnv):
     value for all copies or one per copy. `set_parameter("rewards.delta_v.weight", w)` changes a
     tunable parameter on all copies from the next step on. `info="episode"` keeps only `outcome`,
     `episode_step` and the finished `episode` in info (what a trainer reads), which is cheaper
-    to pass through per-copy info wrappers. From a file: `corl_inspect.make_env(path, ...)`.
+    to pass through per-copy info wrappers. `teacher="rta"` adds filter rta's imitation target to
+    every step's info (`corl_inspect.teacher`, for `algorithm.imitation`). From a file: `corl_inspect.make_env(path, ...)`.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, experiment: Experiment, num_envs: int = 1, seed: int | None = None,
-                 info: str = "full") -> None:
+                 info: str = "full", teacher: str | None = None) -> None:
         if not isinstance(experiment, Experiment):
             raise TypeError(f"ExperimentVectorEnv takes a loaded Experiment (corl_inspect.load_experiment), "
                             f"got {type(experiment).__name__}; corl_inspect.make_env also takes a path")
         self.experiment = experiment
-        self.pipeline = assemble(experiment, num_envs, info_level=info)
+        self.pipeline = assemble(experiment, num_envs, info_level=info, teacher=teacher)
         self.num_envs = num_envs
         self.single_observation_space = self.pipeline.observation_space
         self.single_action_space = self.pipeline.action_space

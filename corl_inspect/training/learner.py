@@ -19,7 +19,9 @@ result keeps the last minibatch's alone. Here the loss is RLlib's, op for op, an
 loss needs is computed per minibatch; the statistics are computed once, from the last
 minibatch's (detached) tensors, and logged before PPO's KL-coefficient update reads them.
 Training is bit-identical to RLlib's own learner, every statistic included (tests/test_connectors.py
-trains both).
+trains both). With `algorithm.imitation` the loss also has the teaching filter's term
+(`corl_inspect.training.imitation`), logged as `imitation_loss` beside `imitation_active` (the
+share of the minibatch's steps on which the filter would have changed the command).
 """
 from __future__ import annotations
 
@@ -33,6 +35,9 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS_KEY
 from ray.rllib.evaluation.postprocessing import Postprocessing
 from ray.rllib.utils.torch_utils import explained_variance
+
+from corl_inspect.teacher import ACTIVE
+from corl_inspect.training.imitation import WEIGHT, imitation_loss
 
 logger = logging.getLogger(__name__)
 
@@ -64,6 +69,7 @@ class PPOLearner(PPOTorchLearner):
     def build(self) -> None:
         super().build()
         self._last_loss_stats: dict = {}  # module id -> what its statistics are computed from
+        self._last_imitation: dict = {}  # module id -> (imitation loss, share of taught steps), last minibatch
 
     def compute_loss_for_module(self, *, module_id, config, batch, fwd_out):
         """RLlib 2.61's `PPOTorchLearner.compute_loss_for_module`, op for op, less its statistics,
@@ -92,6 +98,11 @@ class PPOLearner(PPOTorchLearner):
                           - self.entropy_coeff_schedulers_per_module[module_id].get_current_value() * curr_entropy)
         if config.use_kl_loss:
             total_loss += self.curr_kl_coeffs_per_module[module_id] * mean_kl_loss
+        if ACTIVE in batch:  # a filter teaches (algorithm.imitation)
+            taught, share = imitation_loss(fwd_out[Columns.ACTION_DIST_INPUTS], batch,
+                                           config.learner_config_dict[WEIGHT], mean)
+            total_loss = total_loss + taught
+            self._last_imitation[module_id] = (taught.detach(), share)
         self._last_loss_stats[module_id] = (
             mask, config.use_critic, surrogate_loss.detach(), vf_loss.detach(), vf_loss_clipped.detach(),
             batch[Postprocessing.VALUE_TARGETS], value_fn_out.detach(), curr_entropy.detach(), mean_kl_loss.detach())
@@ -111,7 +122,10 @@ class PPOLearner(PPOTorchLearner):
                 ENTROPY_KEY: mean(entropy),
                 LEARNER_RESULTS_KL_KEY: kl,
             }, key=module_id, window=1)
+        for module_id, (taught, share) in self._last_imitation.items():
+            self.metrics.log_dict({"imitation_loss": taught, "imitation_active": share}, key=module_id, window=1)
         self._last_loss_stats.clear()
+        self._last_imitation.clear()
         super().after_gradient_based_update(timesteps=timesteps)
 
     def apply_gradients(self, gradients_dict) -> None:

@@ -9,12 +9,14 @@ from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.rl_module import RLModuleSpec
 from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
+from corl_inspect.assembly import assemble
 from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.training import rllib_env
 from corl_inspect.training.callbacks import EpisodeMetrics
 from corl_inspect.training.connectors import lean_env_runner_options
 from corl_inspect.training.env_runner import EnvRunner
+from corl_inspect.training.imitation import WEIGHT, ImitationColumns
 from corl_inspect.training.learner import PPOLearner
 from corl_inspect.training.curriculum_callback import CurriculumCallback
 from corl_inspect.training.ppo_module import PPOModule
@@ -22,11 +24,14 @@ from corl_inspect.training.ppo_module import PPOModule
 
 def env_config(experiment: Experiment, parameters: dict[str, float] | None = None) -> dict:
     """What every env runner needs to build the env, in plain data."""
-    return {
+    config = {
         "experiment": experiment.to_plain(),
         "info": "episode",  # RLlib reads only outcomes and finished episodes from info
         "parameters": dict(parameters or {}),
     }
+    if experiment.algorithm is not None and experiment.algorithm.imitation is not None:
+        config["teacher"] = experiment.algorithm.imitation.filter  # its target in every step's info
+    return config
 
 
 def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
@@ -53,6 +58,7 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
             train_batch_size_per_learner=a.train_batch_size, minibatch_size=a.minibatch_size, num_epochs=a.num_epochs,
         )
         .learners(learner_class=PPOLearner)
+        .learners(**_imitation_options(experiment))
         .rl_module(rl_module_spec=RLModuleSpec(module_class=PPOModule, model_config=dataclasses.asdict(DefaultModelConfig(
             fcnet_hiddens=list(a.hidden), fcnet_activation=a.activation, vf_share_layers=not a.separate_critic,
             free_log_std=a.free_log_std)) | {"initial_log_std": a.initial_log_std}))
@@ -73,6 +79,18 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
     if a.connectors == "lean":
         _check_lean(config)
     return config
+
+
+def _imitation_options(experiment: Experiment) -> dict:
+    """`PPOConfig.training` keywords for `algorithm.imitation`: the learner connector piece that
+    puts the teacher's target into the batch, and the term's weight (none without it). The
+    teacher is checked here, on one copy of the env, before anything starts."""
+    a = experiment.algorithm
+    if a.imitation is None:
+        return {}
+    assemble(experiment, 1, info_level="episode", teacher=a.imitation.filter)
+    return {"learner_connector": lambda observation_space=None, action_space=None: ImitationColumns(),
+            "learner_config_dict": {WEIGHT: a.imitation.weight}}
 
 
 def _check_lean(config: PPOConfig) -> None:

@@ -30,6 +30,7 @@ def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
         "train/rate_": runners.get("outcome", {}),
         "train/": runners.get("episode", {}),
         "eval/": result.get("inspection_eval", {}),
+        "learner/": result.get("learners", {}).get("default_policy", {}),
     }
     out: dict[str, Any] = {"iteration": result["training_iteration"], "env_steps": result.get("env_steps_total"),
                            "wall_s": round(result.get("time_total_s", float("nan")), 3),

@@ -42,7 +42,7 @@ def experiment_of(env_config: dict[str, Any]) -> Experiment:
 
 def create_env(env_config: dict[str, Any]) -> ExperimentVectorEnv:
     env = ExperimentVectorEnv(experiment_of(env_config), num_envs=int(env_config.get("num_envs", 1)),
-                              info=env_config.get("info", "full"))
+                              info=env_config.get("info", "full"), teacher=env_config.get("teacher"))
     for path, value in env_config.get("parameters", {}).items():
         env.set_parameter(path, value)
     return env

@@ -45,3 +45,13 @@ class Thrusters(Actuator):
         else:
             command = np.where(np.abs(command) >= band, command, 0.0)
         return {"force": command * self.params.max_thrust}
+
+    def action_for(self, controls: dict[str, np.ndarray]) -> np.ndarray:
+        """The actions that give `controls["force"]` (N), clipped to the box: force / max_thrust,
+        moved out past the deadband's edge by the ramp shape. A force the step deadband cannot
+        give (below its edge, not 0) maps to the action of that force, which gives none."""
+        command = np.clip(controls["force"] / self.params.max_thrust, -1.0, 1.0)
+        if self.params.deadband_shape == "ramp":
+            band = self.params.deadband
+            command = np.where(command != 0.0, np.sign(command) * (band + np.abs(command) * (1.0 - band)), 0.0)
+        return command

@@ -59,7 +59,8 @@ class InspectionRta(Filter):
     `proposed_correction` (E,) N, how far the nearest allowed force lies from the desired one (the
     correction, or in shadow mode what it would have been), and `outside` (E,): the state before the
     step was outside the safe set, where nothing is guaranteed and the filter brakes (the brake
-    command clipped to the thrust box)."""
+    command clipped to the thrust box), and `allowed_force` (E, 3) N, the force it would pass on
+    when guarding (the filtered force, also in shadow mode: what `algorithm.imitation` teaches)."""
 
     name = "inspection_rta"
     Params = RtaParams
@@ -132,7 +133,7 @@ class InspectionRta(Filter):
         flag = spaces.Box(0, 1, (), np.bool_)
         amount = spaces.Box(0.0, np.inf, (), np.float64)
         return {self._field: self._space, "intervened": flag, "correction": amount, "proposed_correction": amount,
-                "outside": flag}
+                "outside": flag, self.ALLOWED_PREFIX + self._field: self._space}
 
     def apply(self, signals: Signals) -> dict[str, np.ndarray]:
         """A desired force whose next state is in the safe set passes unchanged; any other is
@@ -164,12 +165,13 @@ class InspectionRta(Filter):
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
         proposed = np.linalg.norm(force - desired, axis=1)
+        allowed = force
         shadow = self._in_shadow(signals["episode"]["step"] == 0)
         if shadow.any():  # the policy's force goes to the plant; the filter only says what it would have done
             force = np.where(shadow[:, None], desired, force)
         applied = np.where(shadow, 0.0, proposed)
         return {self._field: force, "intervened": applied > 0, "correction": applied, "proposed_correction": proposed,
-                "outside": outside}
+                "outside": outside, self.ALLOWED_PREFIX + self._field: allowed}
 
     def _in_shadow(self, beginning: np.ndarray) -> np.ndarray:
         """(E,) bool: the copies flying this episode in shadow mode. A copy whose episode begins
