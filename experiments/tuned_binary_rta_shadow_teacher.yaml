@@ -7,8 +7,11 @@
 # pulls the policy's mean action toward the action of the force it would allow (`algorithm.
 # imitation`, weight x the squared distance in action units), a gradient toward braking that does
 # not wait for exploration to find it. The filter still only shadows (the policy's own force
-# reaches the plant), the penalty stays; evaluated alone and guarded as the other shadow probes
-# (`make safety-shadow-tuned_binary_rta_shadow_teacher`). The weight: the term's pull, 2 x weight
+# reaches the plant), the penalty stays. A grid, so trained and evaluated (each variant in turn,
+# into runs/row_shadow/tuned_binary_rta_shadow_teacher/weight=W/eval/) by
+#   .venv/bin/corl-inspect train experiments/tuned_binary_rta_shadow_teacher.yaml --output runs/row_shadow
+#   .venv/bin/corl-inspect evaluate runs/row_shadow/tuned_binary_rta_shadow_teacher --episodes 1000
+# (results/safety/tuned_binary_rta_shadow_teacher_1000_episodes/). The weight: the term's pull, 2 x weight
 # x the gap (a few tenths of an action unit), against PPO's own on the same step (the return's
 # slope in the action, up to a few units next to the chief); both 1 and 10 as a grid, seed 0.
 name: tuned_binary_rta_shadow_teacher
