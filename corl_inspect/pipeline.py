@@ -133,7 +133,7 @@ class Pipeline:
         controls = self._filter(signals)
         if self.teacher is not None:
             self.teacher.observe(actions, signals)
-            self.teacher.active &= ~started  # a restarting copy's step is its new episode's first: nothing taught
+            self.teacher.active &= ~started[:, None]  # a restarting copy's step is its new episode's first: nothing taught
         self._move(controls, started, rng)
         return self._after_motion(started, signals)
 

@@ -16,7 +16,9 @@ from corl_inspect.training_schema import AlgorithmSpec, TrainingSpec
 
 IDENTIFIER = r"^[A-Za-z_][A-Za-z0-9_]*$"
 RESERVED_SOURCES = ("sim", "episode", "dones")
-RESERVED_INFO = ("episode", "outcome", "episode_step", "reward_terms")  # keys the env writes into info itself
+IMITATION_TARGET, IMITATION_ACTIVE = "imitation_target", "imitation_active"  # a teaching filter's (corl_inspect.teacher)
+RESERVED_INFO = ("episode", "outcome", "episode_step", "reward_terms", IMITATION_TARGET,
+                 IMITATION_ACTIVE)  # keys the env writes into info itself
 # names an episode's row already has: gymnasium's r, l, t, the columns return and length, and
 # what a rollout or evaluation row adds (copy, outcome, seed, episode, checkpoint)
 RESERVED_METRICS = ("r", "l", "t", "return", "length", "copy", "outcome", "seed", "episode", "checkpoint")

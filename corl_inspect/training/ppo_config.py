@@ -82,7 +82,7 @@ def ppo_config(experiment: Experiment, seed: int = 0) -> PPOConfig:
 
 
 def _imitation_options(experiment: Experiment) -> dict:
-    """`PPOConfig.training` keywords for `algorithm.imitation`: the learner connector piece that
+    """`PPOConfig.learners` keywords for `algorithm.imitation`: the learner connector piece that
     puts the teacher's target into the batch, and the term's weight (none without it). The
     teacher is checked here, on one copy of the env, before anything starts."""
     a = experiment.algorithm
