@@ -94,4 +94,3 @@ def build_teacher(experiment, key: str, sections: dict, signal_spaces: dict, act
                         f"{wanted}", "action_for returning (E, k) actions")
     return Teacher(key, tuple(plugin.filtered_controls()), list(sections["actuators"]), action_splits, num_envs,
                    action_dim)
-

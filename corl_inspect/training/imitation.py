@@ -42,8 +42,9 @@ class ImitationColumns(ConnectorV2):
 
 def imitation_loss(action_dist_inputs: torch.Tensor, batch, weight: float, mean) -> tuple[torch.Tensor, torch.Tensor]:
     """(`weight` x the mean of the squared gap mu - target summed over the active columns, the
-    share of steps with an active column), both means taken by `mean` (the loss mask's). `action_dist_inputs` (B, 2A): a diagonal Gaussian's mean
-    and log-std, as RLlib's TorchDiagGaussian reads them."""
+    share of steps with an active column), both means taken by `mean` (the loss mask's).
+    `action_dist_inputs` (B, 2A): a diagonal Gaussian's mean and log-std, as RLlib's
+    TorchDiagGaussian reads them."""
     mu = action_dist_inputs[..., :action_dist_inputs.shape[-1] // 2]
     active = batch[ACTIVE].to(mu.dtype)
     squared = (active * (mu - batch[TARGET]) ** 2).sum(dim=-1)
