@@ -21,8 +21,11 @@ class Teacher:
 
     def __init__(self, key: str, controls: tuple[str, ...], actuators: list, action_splits, num_envs: int,
                  action_dim: int) -> None:
-        self.key, self.controls = key, controls
-        self._actuators, self._splits = actuators, action_splits
+        self.key = key
+        # (actuator, its action columns, the controls of it the filter guards), for those it guards
+        self._taught = [(a, columns, [c for c in a.plugin.control_spaces() if c in controls])
+                        for a, columns in zip(actuators, np.split(np.arange(action_dim), action_splits))
+                        if set(a.plugin.control_spaces()) & set(controls)]
         self.target = np.zeros((num_envs, action_dim), np.float32)
         self.active = np.zeros((num_envs, action_dim), dtype=bool)
 
@@ -37,11 +40,8 @@ class Teacher:
         allowed_out = signals[self.key]
         target = np.array(actions, dtype=np.float32)
         active = np.zeros(target.shape, dtype=bool)
-        for a, columns in zip(self._actuators, np.split(np.arange(target.shape[1]), self._splits)):
+        for a, columns, taught in self._taught:
             desired = signals[a.key]
-            taught = [c for c in desired if c in self.controls]
-            if not taught:
-                continue
             allowed = {c: allowed_out[Filter.ALLOWED_PREFIX + c] if c in taught else v for c, v in desired.items()}
             target[:, columns] = a.plugin.action_for(allowed)
             changed = np.zeros(len(target), dtype=bool)
