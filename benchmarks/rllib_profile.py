@@ -32,18 +32,21 @@ ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = {  # the experiment each setting trains, and what it changes
     "tuned": (ROOT / "experiments/tuned_binary.yaml", []),  # 16 envs, batch 4000, minibatch 500, 10 epochs
     "paper": (ROOT / "experiments/inspection_binary.yaml", []),  # 1 env, batch 1500, minibatch 1500, 30 epochs
+    # the time-to-result study's recipe: tuned, with the RTA filter in the loop and its penalty
+    "study": (ROOT / "experiments/time_to_result_binary.yaml", []),
 }
 
-# (label, file suffix, function name, caller file suffix or None): the cumulative time of that
+# (label, file suffix, function name, caller file suffix(es) or None): the cumulative time of that
 # function, counted only where it is called from that file when one is given
+RUNNERS = ("env/single_agent_env_runner.py", "corl_inspect/training/env_runner.py")  # RLlib's sampler, our lean one
 ENTRIES = {
     "sampling": ("env/single_agent_env_runner.py", "sample", None),
     "  env step (ours)": ("corl_inspect/vector_env.py", "step", "wrappers/vector/dict_info_to_list.py"),
     "  env step with RLlib's wrappers": ("rllib/env/env_runner.py", "_try_env_step", None),
     "  env-to-module connectors": ("connectors/env_to_module/env_to_module_pipeline.py", "__call__", None),
     "  module forward (exploration)": ("rl_module/torch/torch_rl_module.py", "forward_exploration",
-                                       "env/single_agent_env_runner.py"),
-    "  module-to-env connectors": ("connectors/connector_pipeline_v2.py", "__call__", "env/single_agent_env_runner.py"),
+                                       RUNNERS),
+    "  module-to-env connectors": ("connectors/connector_pipeline_v2.py", "__call__", RUNNERS),
     "learning": ("core/learner/learner_group.py", "update", None),
     "  learner connectors (batch building with GAE)": ("connectors/learner/learner_connector_pipeline.py", "__call__",
                                                        None),
@@ -54,7 +57,7 @@ ENTRIES = {
 }
 
 
-def cumulative(stats: pstats.Stats, where: str, name: str, caller: str | None) -> float:
+def cumulative(stats: pstats.Stats, where: str, name: str, caller: str | tuple[str, ...] | None) -> float:
     total = 0.0
     for (file, _, func), (_, _, _, ct, callers) in stats.stats.items():
         if func != name or not file.endswith(where):
@@ -118,7 +121,7 @@ def profile(setting: str, iterations: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=10, help="iterations under the profiler per setting (10: one in-training evaluation)")
-    parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    parser.add_argument("--settings", nargs="+", default=["tuned", "paper"], choices=list(SETTINGS))
     args = parser.parse_args()
     import ray
 

@@ -116,6 +116,32 @@ def independent_qp(a, c, centre, radius, desired):
     return solve
 
 
+def test_the_compiled_unit_rows_are_numpys_normalisation_to_the_bit():
+    """The QP's rows to unit normals (`_unit_rows`, inside the compiled solve) against numpy's
+    `a / np.linalg.norm(a)`, `c / norm` on random rows over 600 orders of magnitude, with rows of
+    no normal (zero, below 1e-300, NaN) met by every command and `0 <= c` for c < 0 or NaN void."""
+    from plugins.inspection.rta_qp import _unit_rows
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(4000, 16, 3)) * 10.0 ** rng.uniform(-300, 300, (4000, 16, 1))
+    c = rng.normal(size=(4000, 16)) * 10.0 ** rng.uniform(-300, 300, (4000, 16))
+    a[::7, 3], a[1::7, 5] = 0.0, 1e-301  # no normal
+    a[2::7, 9, 1], c[3::7, 2], c[::7, 3] = np.nan, np.nan, -1.0
+    c[1::14, 5] = np.nan  # a row with no normal and c NaN: void
+    norm = np.linalg.norm(a, axis=2)
+    degenerate = ~(norm > 1e-300)
+    safe = np.where(degenerate, 1.0, norm)
+    expected_a = np.where(degenerate[..., None], np.array([1.0, 0.0, 0.0]), a / safe[..., None])
+    expected_c = np.where(degenerate, 1e300, c / safe)
+    expected_void = (degenerate & ~(c >= 0)).any(axis=1)
+    a_unit, c_unit = np.empty((16, 3)), np.empty(16)
+    for e in range(len(a)):
+        void = _unit_rows(a[e], c[e], a_unit, c_unit)
+        assert void == expected_void[e]
+        assert np.array_equal(a_unit, expected_a[e], equal_nan=True) and np.array_equal(c_unit, expected_c[e], equal_nan=True)
+    assert 0 < expected_void.sum() < len(a) and degenerate.sum() > 1000
+
+
 def test_the_qp_agrees_with_an_independent_solver_on_10000_states(model):
     """Inside the safe set (where an allowed force always exists), to 1e-6."""
     rng = np.random.default_rng(3)

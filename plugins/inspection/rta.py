@@ -20,6 +20,7 @@ from pydantic import Field
 from corl_inspect.plugin import (BuildContext, ComponentKey, Filter, ParameterError, Params, SignalRef, Signals,
                                  read_signal)
 from plugins.inspection.chief import GuardedPlant
+from plugins.inspection.geometry import norm_rows
 from plugins.inspection.rta_model import RtaModel
 from plugins.inspection.rta_qp import nearest_allowed
 from plugins.inspection.rta_rows_kernel import constraint_rows_compiled
@@ -143,7 +144,8 @@ class InspectionRta(Filter):
         desired = read_signal(signals, p.control)
         # one pass over the state and the state the desired force leads to (a call costs more than a row)
         safe = model.in_safe_set(np.concatenate([x, x @ model.phi.T + desired @ model.gamma.T]))
-        within = (np.abs(desired) <= self.max_thrust).all(axis=1)  # the box too: not only the next state
+        box = np.abs(desired) <= self.max_thrust
+        within = box[:, 0] & box[:, 1] & box[:, 2]  # the box too: not only the next state
         outside, unsafe = ~safe[:len(x)], (~safe[len(x):] | ~within) & p.enabled
         if p.safe_starts and (outside & (signals["episode"]["step"] == 0)).any():
             first = int(np.flatnonzero(outside & (signals["episode"]["step"] == 0))[0])
@@ -164,7 +166,7 @@ class InspectionRta(Filter):
             if none.any():
                 allowed[none] = np.where(outside[unsafe][none, None], model.brake(x_u[none]), model.backup(x_u[none]))
             force[unsafe] = np.clip(allowed, -self.max_thrust, self.max_thrust)
-        proposed = np.linalg.norm(force - desired, axis=1)
+        proposed = norm_rows(force - desired)
         allowed = force
         shadow = self._in_shadow(signals["episode"]["step"] == 0)
         if shadow.any():  # the policy's force goes to the plant; the filter only says what it would have done

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plugins.inspection.geometry import norm_rows
+
 MARGIN_M = 1e-6  # m: the position constraints are tightened by this, for rounding in the solve
 MARGIN_N = 1e-9  # N: and the brake rows and the speed ball by this
 ROWS = ("inner", "outer", *(f"brake_{s}{i}" for s in "+-" for i in "xyz"), "rest_inner", "rest_outer",
@@ -82,19 +84,24 @@ class RtaModel:
 
     def safe_set_margins(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Each condition of S as a margin (E,), >= 0 where it holds."""
-        distance = np.linalg.norm(x[:, :3], axis=1)
-        rest = np.linalg.norm(self.rest_position(x), axis=1)
+        distance = norm_rows(x[:, :3])  # np.linalg.norm(axis=1) to the bit, without its overhead
+        rest = norm_rows(self.rest_position(x))
+        brake = np.abs(self.brake(x))
         return {
             "crash": distance - self.crash_radius,
             "lost": self.lost_radius - distance,
-            "speed": self.speed_limit(distance) - np.linalg.norm(x[:, 3:], axis=1),
-            "brake": self.max_thrust - self.brake_margin - np.abs(self.brake(x)).max(axis=1),
+            "speed": self.speed_limit(distance) - norm_rows(x[:, 3:]),
+            "brake": self.max_thrust - self.brake_margin - np.maximum(np.maximum(brake[:, 0], brake[:, 1]), brake[:, 2]),
             "rest_inner": rest - self.crash_radius - self.rest_margin,
             "rest_outer": self.lost_radius - self.rest_margin - rest,
         }
 
     def in_safe_set(self, x: np.ndarray) -> np.ndarray:
-        return np.all(np.stack(list(self.safe_set_margins(x).values())) >= 0.0, axis=0)
+        margins = iter(self.safe_set_margins(x).values())
+        inside = next(margins) >= 0.0
+        for margin in margins:
+            inside &= margin >= 0.0
+        return inside
 
     def backup(self, x: np.ndarray) -> np.ndarray:
         """u_b(x) (E, 3): brake, plus eps toward the middle of the shell."""

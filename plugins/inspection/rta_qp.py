@@ -201,28 +201,49 @@ def _solve_row(target, a, c, centre, radius, out, scratch):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
+def _unit_rows(a, c, a_unit, c_unit):  # pragma: no cover - compiled
+    """Rows of one copy to unit normals, in place in `a_unit`, `c_unit`; whether one cannot be met.
+
+    The norm is numpy's (`sqrt` of the squares summed in order), so the rows are those of
+    `np.linalg.norm(a, axis=-1)` and the divisions to the bit. A row with no normal (norm not
+    above 1e-300, or NaN) becomes `x <= 1e300`, met by every command; the copy has no allowed
+    command if such a row asks `0 <= c` with c < 0 or NaN."""
+    void = False
+    for j in range(a.shape[0]):
+        norm = np.sqrt(a[j, 0] * a[j, 0] + a[j, 1] * a[j, 1] + a[j, 2] * a[j, 2])
+        if norm > 1e-300:
+            for i in range(3):
+                a_unit[j, i] = a[j, i] / norm
+            c_unit[j] = c[j] / norm
+        else:
+            void = void or not c[j] >= 0
+            a_unit[j, 0], a_unit[j, 1], a_unit[j, 2] = 1.0, 0.0, 0.0
+            c_unit[j] = 1e300
+    return void
+
+
+@njit(cache=True, nogil=True)
 def _solve_rows(targets, a, c, centres, radii, out, status):  # pragma: no cover - compiled
     m = a.shape[1]
     scratch = _Scratch(np.zeros(m, dtype=np.bool_), np.ones(m, dtype=np.bool_), np.empty(m, dtype=np.int64),
                        np.empty(3, dtype=np.int64), np.empty(3), np.empty(3), np.empty(3), np.empty(1))
+    a_unit, c_unit = np.empty((m, 3)), np.empty(m)
     for e in range(targets.shape[0]):
-        status[e] = _solve_row(targets[e], a[e], c[e], centres[e], radii[e], out[e], scratch)
+        void = _unit_rows(a[e], c[e], a_unit, c_unit)
+        status[e] = _solve_row(targets[e], a_unit, c_unit, centres[e], radii[e], out[e], scratch)
+        if void:
+            status[e] = -1
 
 
 def nearest_allowed(desired: np.ndarray, a: np.ndarray, c: np.ndarray, centre: np.ndarray, radius: np.ndarray):
     """(commands (E, 3), status (E,)): 1 unchanged, 0 changed, -1 no command meets the constraints
-    (the command is then undefined). Rows of `a` are normalised here to unit length; a row with no
-    normal (0 <= c) is met by every command if c >= 0 and by none if c < 0 (or c is NaN)."""
-    norm = np.linalg.norm(a, axis=2)
-    degenerate = ~(norm > 1e-300)
-    void = (degenerate & ~(c >= 0)).any(axis=1)  # a row no command can meet
-    safe_norm = np.where(degenerate, 1.0, norm)
-    a_unit = np.ascontiguousarray(np.where(degenerate[..., None], np.array([1.0, 0.0, 0.0]), a / safe_norm[..., None]))
-    c_unit = np.ascontiguousarray(np.where(degenerate, 1e300, c / safe_norm))
+    (the command is then undefined). Rows of `a` are normalised to unit length (in the compiled
+    pass, `_unit_rows`); a row with no normal (0 <= c) is met by every command if c >= 0 and by
+    none if c < 0 (or c is NaN)."""
     out = np.empty_like(desired, dtype=np.float64)
     status = np.empty(len(desired), dtype=np.int64)
-    _solve_rows(np.ascontiguousarray(desired, dtype=np.float64), a_unit, c_unit,
-                np.ascontiguousarray(centre, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64),
-                out, status)
-    status[void] = -1
+    f64 = np.float64
+    _solve_rows(np.ascontiguousarray(desired, dtype=f64), np.ascontiguousarray(a, dtype=f64),
+                np.ascontiguousarray(c, dtype=f64), np.ascontiguousarray(centre, dtype=f64),
+                np.ascontiguousarray(radius, dtype=f64), out, status)
     return out, status

@@ -106,7 +106,8 @@ class CWInspectionSimulator(Simulator):
         p = self.params
         self._x = cw_step(self._x, force, self._ad, self._bd)
         self._sun = wrap_angle(self._sun - p.mean_motion * p.step_size)
-        self._dv = np.abs(force).sum(axis=1) / p.mass * p.step_size
+        thrust = np.abs(force)  # |F|_1 summed as numpy's sum over the row does, without its reduction's cost
+        self._dv = (thrust[:, 0] + thrust[:, 1] + thrust[:, 2]) / p.mass * p.step_size
         self._time = self._time + p.step_size
         self._sun_direction = None
 
@@ -131,7 +132,7 @@ class CWInspectionSimulator(Simulator):
                 raise ValueError(f"reset option {key!r} must be finite, got {value!r}")
             {"position": position, "velocity": velocity, "sun_angle": sun}[key][...] = given
         x = self._x.copy()
-        x[mask, :3], x[mask, 3:] = position, velocity
+        x[np.flatnonzero(mask)] = np.concatenate([position, velocity], axis=1)  # one row write per copy
         self._x = x
         self._sun = self._sun.copy()
         self._sun[mask] = wrap_angle(sun)
