@@ -68,12 +68,11 @@ REPRODUCE := quickstart quickstart_blinn_phong quickstart_rta quickstart_rta_pen
 reproduce: $(addprefix results-,$(REPRODUCE))
 	$(MAKE) compare-results safety-results
 
-# $(call evaluated_into,RUN,NAME,ARGS): evaluate RUN (100 episodes per seed) and copy the summary
-# and episodes into results/safety/NAME
+# $(call evaluated_into,RUN,NAME,ARGS): evaluate RUN (100 episodes per seed) into results/safety/NAME
+# (its summary and episodes; RUN's own eval/ is left as it was)
 define evaluated_into
-	$(VENV)/bin/corl-inspect evaluate $(1) --episodes 100 $(3)
-	rm -rf results/safety/$(2) && mkdir -p results/safety/$(2)
-	cp $(1)/eval/summary.md $(1)/eval/summary.json $(1)/eval/episodes.csv results/safety/$(2)/
+	rm -rf results/safety/$(2)
+	$(VENV)/bin/corl-inspect evaluate $(1) --episodes 100 $(3) --output results/safety/$(2)
 endef
 # $(call progress_into,RUN,NAME): what training wrote of each seed of RUN (progress.csv and
 # run_info.json: steps, curves, git revision) into results/safety/NAME, beside its evaluation
@@ -83,11 +82,10 @@ define progress_into
 endef
 # docs/results.md, "Safety": each quickstart policy evaluated the other way round, the RTA filter
 # added to the policies trained without it and switched off for those trained with it (100
-# episodes per seed each); the runs' own eval/ is restored afterwards.
+# episodes per seed each); the runs' own eval/ stays as it was.
 define other_way
 	$(if $(3),,$(error other_way needs the results folder's name))
 	$(call evaluated_into,runs/$(1),$(3),--set $(2))
-	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
 endef
 safety-results: install
 	$(call other_way,quickstart,env.filters=@experiments/parts/rta.yaml,quickstart_with_rta)

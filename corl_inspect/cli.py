@@ -5,7 +5,7 @@
     corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
     corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--seeds S ...] [--set KEY=VALUE ...]
-        [--actions mean|sampled]
+        [--actions mean|sampled] [--output DIR]
     corl-inspect report RUN_DIR
     corl-inspect pool EVAL_DIR EVAL_DIR [...] --output DIR       evaluations of disjoint seeds as one summary
     corl-inspect compare RUN_OR_EVAL_DIR [...] --output DIR [--reference FILE]
@@ -114,6 +114,7 @@ def _status(args) -> int:
 
 
 def _evaluate(args) -> int:
+    from pathlib import Path
 
     from corl_inspect.evaluation.evaluate import evaluate_run
     from corl_inspect.run_folder import RunFolder
@@ -121,9 +122,11 @@ def _evaluate(args) -> int:
     runs = _run_dirs(args)
     for run_dir in runs:  # every variant of a grid checked before any variant's eval/ is written anew
         RunFolder(run_dir).load_plan(args.checkpoint, args.seeds)
-    for run_dir in runs:
+    for run_dir in runs:  # a grid's variants each into a folder of their own under --output
+        output = None if args.output is None else Path(args.output) / (run_dir.name if len(runs) > 1 else "")
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
-                     seed=args.seed, reps=args.bootstrap_reps, actions=args.actions, seeds=args.seeds)
+                     seed=args.seed, reps=args.bootstrap_reps, actions=args.actions, seeds=args.seeds,
+                     output=output)
     return 0
 
 
@@ -207,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--seeds", type=int, nargs="+", metavar="S",
                     help="only these seeds (default: every seed folder; the others may still be training)")
     ev.add_argument("--bootstrap-reps", type=int, default=10_000, help="bootstrap resamples (default 10000)")
+    ev.add_argument("--output", help="folder for episodes.csv and the summary (default RUN/eval; a grid: one "
+                    "folder per variant inside it)")
     ev.add_argument("--actions", choices=["mean", "sampled"], default="mean",
                     help="the policy's Gaussian mean (default, deterministic) or actions drawn from it")
     ev.set_defaults(run=_evaluate)

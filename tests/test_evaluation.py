@@ -226,6 +226,29 @@ def test_a_filter_added_at_evaluation_is_in_the_summary(evaluated, tmp_path):
     assert all("rta_interventions" in r for r in rows)
 
 
+def test_output_puts_an_evaluation_beside_the_runs_own_which_stays_as_it_was(evaluated, tmp_path, capsys):
+    """`evaluate RUN --output DIR --set env.filters=...`: the guarded evaluation lands in DIR, and
+    RUN/eval (the policies alone) is left byte for byte; an output among the run's own files is
+    refused before anything is written."""
+    run = tmp_path / "smoke"
+    shutil.copytree(evaluated[0], run)
+    own = {p.name: p.read_bytes() for p in (run / "eval").iterdir()}
+    guarded = tmp_path / "with_rta"
+    assert main(["evaluate", str(run), "--episodes", "6", "--bootstrap-reps", "200", "--output", str(guarded),
+                 "--set", f"env.filters=@{ROOT / 'experiments/parts/rta.yaml'}"]) == 0
+    assert {p.name: p.read_bytes() for p in (run / "eval").iterdir()} == own
+    summary = json.loads((guarded / "summary.json").read_text())
+    assert "rta_interventions" in summary["metrics"] and summary["overrides"][-1].startswith("env.filters=@")
+    assert len(read_rows(guarded / "episodes.csv")) == 6 * len(summary["seeds"])
+    for bad in (run, run / "seed_0" / "eval"):
+        capsys.readouterr()
+        assert main(["evaluate", str(run), "--episodes", "6", "--output", str(bad)]) != 0
+        err = capsys.readouterr().err
+        assert "--output" in err and "run's own files" in err
+    assert not (run / "seed_0" / "eval").exists() and not (run / "episodes.csv").exists()
+    assert {p.name: p.read_bytes() for p in (run / "eval").iterdir()} == own
+
+
 def _split_run(run, tmp_path, keep):
     """A copy of `run` holding only seed `keep` (a part of a sweep trained apart), evaluated anew."""
     part = tmp_path / f"part_{keep}" / "smoke"

@@ -5,7 +5,9 @@ and the seed).
 
 Writes `RUN_DIR/eval/episodes.csv` (one row per seed and episode) and the summary
 (`summary.md`, `summary.json`): IQM with 95 % stratified-bootstrap intervals over seeds of each
-episode metric, of each reward term's episode sum, and the outcome rates.
+episode metric, of each reward term's episode sum, and the outcome rates. `output` writes them
+to another folder instead (e.g. the same policies with a safety filter added by an override,
+beside their own evaluation, which stays as it was).
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from corl_inspect.evaluation.statistics import iqm_interval
+from corl_inspect.errors import ExperimentError
 from corl_inspect.evaluation.summary import summary_markdown
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
@@ -30,10 +33,13 @@ from corl_inspect.files import write_csv, write_text
 
 def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", overrides: Sequence[str] = (),
                  seed: int | None = None, reps: int = 10_000, actions: str = "mean",
-                 seeds: Sequence[int] | None = None, printer: Callable[[str], None] = print) -> dict[str, Any]:
-    """Every seed's (or `seeds`') frozen policy on the same seeded starts, into RUN/eval/."""
+                 seeds: Sequence[int] | None = None, printer: Callable[[str], None] = print,
+                 output: Path | None = None) -> dict[str, Any]:
+    """Every seed's (or `seeds`') frozen policy on the same seeded starts, into RUN/eval/ (or `output`)."""
     checked_actions(actions)  # before anything loads
     run = RunFolder(Path(run_dir))
+    if output is not None:
+        checked_output(run, Path(output))
     plan = run.load_plan(checkpoint, seeds)  # a run folder, every chosen checkpoint complete, before anything loads
     printer(plan.describe())
     seeds, chosen = run.seeds(seeds), plan.checkpoints
@@ -51,7 +57,8 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
             rows.append({"seed": s.seed, "episode": r.pop("copy"), "checkpoint": chosen[s.seed].name, **r})
         printer(f"seed {s.seed}: {episodes} episodes from {chosen[s.seed].relative_to(run.path)} "
                 f"in {time.perf_counter() - t0:.1f} s")
-    out = run.output_dir(EVAL_DIR)
+    out = run.output_dir(EVAL_DIR) if output is None else Path(output)
+    out.mkdir(parents=True, exist_ok=True)
     write_csv(out / EPISODES_FILE, rows)
     summary = summarise(first, rows, reps=reps)
     summary.update({"episodes_per_seed": episodes, "seeds": [s.seed for s in seeds], "start_seed": start_seed,
@@ -62,6 +69,19 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
     write_text(out / SUMMARY_MD, summary_markdown(summary))
     printer(f"wrote {out / EPISODES_FILE}, {out / SUMMARY_MD} and {out / SUMMARY_JSON}")
     return summary
+
+
+def checked_output(run: RunFolder, output: Path) -> None:
+    """Refuse an output folder that would mix the evaluation into the run's own files: the run
+    folder itself, or a folder inside one of its seeds (checkpoints, progress) or its trials' state."""
+    target, root = output.resolve(), run.path.resolve()
+    inside_seed = target != root and target.is_relative_to(root) and target.relative_to(root).parts[0].startswith("seed_")
+    if target == root or inside_seed:
+        raise ExperimentError("the evaluation would be written among the run's own files; name a folder of its "
+                              "own (e.g. RUN/eval_with_rta)", key="--output", given=str(output),
+                              allowed="a folder outside the run folder, or one beside its seed folders")
+    if target.is_file():
+        raise ExperimentError("is a file, not a folder", key="--output", given=str(output))
 
 
 def summary_columns(experiment: Experiment) -> list[dict[str, Any]]:
