@@ -85,9 +85,13 @@ def summary(episodes: list[dict[str, Any]]) -> str:
 
 def checked_steps(experiment: Experiment, steps: int = 30, num_envs: int = 2, seed: int = 0) -> int:
     """A short random rollout with every plugin output checked at every step (`env.check_outputs:
-    always`), copies restarting as they end: what `corl-inspect check` runs after reading the
-    file. Returns the number of steps; a bad output raises `PluginOutputError` naming the plugin."""
-    env = ExperimentVectorEnv(dataclasses.replace(experiment, check_outputs="always"), num_envs=num_envs, seed=seed)
+    always`), copies restarting as they end, with the teacher of `algorithm.imitation` where one
+    is set (so that its checks and its actuators' `action_for` run here, as in training): what
+    `corl-inspect check` runs after reading the file. Returns the number of steps; a bad output
+    raises `PluginOutputError` naming the plugin."""
+    imitation = experiment.algorithm.imitation if experiment.algorithm else None
+    env = ExperimentVectorEnv(dataclasses.replace(experiment, check_outputs="always"), num_envs=num_envs, seed=seed,
+                              teacher=imitation.filter if imitation else None)
     policy = random_policy(env.single_action_space, seed)
     obs, _ = env.reset(seed=seed)
     for _ in range(steps):

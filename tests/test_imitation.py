@@ -184,6 +184,11 @@ def test_a_teacher_needs_actuators_that_invert_and_no_second_filter_on_its_contr
     plain = load_experiment(base, ["env.actuators.thrusters.plugin=plain_thrusters"])
     with pytest.raises(ExperimentError, match=r"algorithm\.imitation\.filter[\s\S]*no action_for"):
         ppo_config(plain)
+    from corl_inspect.rollout import checked_steps  # what `corl-inspect check` runs: the same refusal, no Ray
+
+    with pytest.raises(ExperimentError, match=r"algorithm\.imitation\.filter[\s\S]*no action_for"):
+        checked_steps(plain)
+    assert checked_steps(taught(tmp_path)) == 30  # a teacher that works runs its steps there
     chained = load_experiment(base, ["env.filters.clip={plugin: clip_control, control: thrusters.force, limit: 0.5}"])
     with pytest.raises(ExperimentError, match="guard the same controls"):
         ppo_config(chained)
