@@ -128,11 +128,12 @@ def test_the_compiled_unit_rows_are_numpys_normalisation_to_the_bit():
     a[::7, 3], a[1::7, 5] = 0.0, 1e-301  # no normal
     a[2::7, 9, 1], c[3::7, 2], c[::7, 3] = np.nan, np.nan, -1.0
     c[1::14, 5] = np.nan  # a row with no normal and c NaN: void
-    norm = np.linalg.norm(a, axis=2)
-    degenerate = ~(norm > 1e-300)
-    safe = np.where(degenerate, 1.0, norm)
-    expected_a = np.where(degenerate[..., None], np.array([1.0, 0.0, 0.0]), a / safe[..., None])
-    expected_c = np.where(degenerate, 1e300, c / safe)
+    with np.errstate(over="ignore", invalid="ignore"):  # rows near 1e300 overflow to inf, as in the kernel
+        norm = np.linalg.norm(a, axis=2)
+        degenerate = ~(norm > 1e-300)
+        safe = np.where(degenerate, 1.0, norm)
+        expected_a = np.where(degenerate[..., None], np.array([1.0, 0.0, 0.0]), a / safe[..., None])
+        expected_c = np.where(degenerate, 1e300, c / safe)
     expected_void = (degenerate & ~(c >= 0)).any(axis=1)
     a_unit, c_unit = np.empty((16, 3)), np.empty(16)
     for e in range(len(a)):
