@@ -123,7 +123,9 @@ def _evaluate(args) -> int:
     for run_dir in runs:  # every variant of a grid checked before any variant's eval/ is written anew
         RunFolder(run_dir).load_plan(args.checkpoint, args.seeds)
     for run_dir in runs:  # a grid's variants each into a folder of their own under --output
-        output = None if args.output is None else Path(args.output) / (run_dir.name if len(runs) > 1 else "")
+        output = None if args.output is None else Path(args.output)
+        if output is not None and len(runs) > 1:
+            output = output / run_dir.name
         evaluate_run(run_dir, episodes=args.episodes, checkpoint=args.checkpoint, overrides=args.overrides,
                      seed=args.seed, reps=args.bootstrap_reps, actions=args.actions, seeds=args.seeds,
                      output=output)

@@ -19,8 +19,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.errors import ExperimentError
+from corl_inspect.evaluation.statistics import iqm_interval
 from corl_inspect.evaluation.summary import summary_markdown
 from corl_inspect.experiment import Experiment
 from corl_inspect.load import evaluation_experiment
@@ -73,7 +73,7 @@ def evaluate_run(run_dir: Path, episodes: int = 100, checkpoint: str = "final", 
 
 def checked_output(run: RunFolder, output: Path) -> None:
     """Refuse an output folder that would mix the evaluation into the run's own files: the run
-    folder itself, or a folder inside one of its seeds (checkpoints, progress) or its trials' state."""
+    folder itself, or a folder inside one of its seed folders (checkpoints, progress), or a file."""
     target, root = output.resolve(), run.path.resolve()
     inside_seed = target != root and target.is_relative_to(root) and target.relative_to(root).parts[0].startswith("seed_")
     if target == root or inside_seed:
