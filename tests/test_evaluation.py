@@ -249,6 +249,22 @@ def test_output_puts_an_evaluation_beside_the_runs_own_which_stays_as_it_was(eva
     assert {p.name: p.read_bytes() for p in (run / "eval").iterdir()} == own
 
 
+def test_output_of_a_grid_gives_each_variant_a_folder(evaluated, tmp_path):
+    """A grid's run folder (its grid.json names the variants): `--output DIR` writes DIR/<variant>/
+    for each, and the variants' own eval/ stay as they were."""
+    grid = tmp_path / "grid"
+    for name in ("lr=0.001", "lr=0.0003"):
+        shutil.copytree(evaluated[0], grid / name)
+    (grid / "grid.json").write_text(json.dumps({"variants": [{"name": "lr=0.001"}, {"name": "lr=0.0003"}]}))
+    own = (grid / "lr=0.001" / "eval" / "summary.json").read_bytes()
+    out = tmp_path / "out"
+    assert main(["evaluate", str(grid), "--episodes", "2", "--bootstrap-reps", "50", "--output", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["lr=0.0003", "lr=0.001"]
+    for name in ("lr=0.001", "lr=0.0003"):
+        assert json.loads((out / name / "summary.json").read_text())["episodes_per_seed"] == 2
+    assert (grid / "lr=0.001" / "eval" / "summary.json").read_bytes() == own
+
+
 def _split_run(run, tmp_path, keep):
     """A copy of `run` holding only seed `keep` (a part of a sweep trained apart), evaluated anew."""
     part = tmp_path / f"part_{keep}" / "smoke"
