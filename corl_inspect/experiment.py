@@ -111,6 +111,12 @@ class Experiment:
         return self.training.curricula if self.training else {}
 
     @property
+    def teacher(self) -> str | None:
+        """The key of the filter that teaches the policy (`algorithm.imitation.filter`), or None."""
+        imitation = self.algorithm.imitation if self.algorithm else None
+        return imitation.filter if imitation else None
+
+    @property
     def evaluation_overrides(self) -> tuple[str, ...]:
         """`training.evaluation.overrides`: how the evaluation env differs from the training env."""
         return tuple(self.training.evaluation.overrides) if self.training else ()

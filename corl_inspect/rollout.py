@@ -89,9 +89,8 @@ def checked_steps(experiment: Experiment, steps: int = 30, num_envs: int = 2, se
     is set (so that its checks and its actuators' `action_for` run here, as in training): what
     `corl-inspect check` runs after reading the file. Returns the number of steps; a bad output
     raises `PluginOutputError` naming the plugin."""
-    imitation = experiment.algorithm.imitation if experiment.algorithm else None
     env = ExperimentVectorEnv(dataclasses.replace(experiment, check_outputs="always"), num_envs=num_envs, seed=seed,
-                              teacher=imitation.filter if imitation else None)
+                              teacher=experiment.teacher)
     policy = random_policy(env.single_action_space, seed)
     obs, _ = env.reset(seed=seed)
     for _ in range(steps):

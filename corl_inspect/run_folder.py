@@ -64,7 +64,7 @@ def progress_columns(experiment: Experiment) -> list[str]:
     per_source = [[f"{source}/{k}" for k in columns] + [f"{source}/rate_{o}" for o in experiment.outcomes]
                   for source in ("train", "eval")]
     taught = (["learner/imitation_loss", "learner/imitation_active"]  # the teaching filter's term, last minibatch
-              if experiment.algorithm and experiment.algorithm.imitation else [])
+              if experiment.teacher else [])
     return (PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0]
             + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms] + taught)
 

@@ -29,8 +29,8 @@ def env_config(experiment: Experiment, parameters: dict[str, float] | None = Non
         "info": "episode",  # RLlib reads only outcomes and finished episodes from info
         "parameters": dict(parameters or {}),
     }
-    if experiment.algorithm is not None and experiment.algorithm.imitation is not None:
-        config["teacher"] = experiment.algorithm.imitation.filter  # its target in every step's info
+    if experiment.teacher is not None:
+        config["teacher"] = experiment.teacher  # its target in every step's info
     return config
 
 
