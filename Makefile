@@ -31,13 +31,17 @@ test: install
 benchmark: install
 	taskset -c 0 $(PY) benchmarks/env_throughput.py
 
-# $(call results,EXPERIMENT,TRAIN_ARGS): train experiments/EXPERIMENT.yaml into runs/, evaluate it
-# (100 episodes per seed), draw it, and copy the small files docs/results.md shows into
-# results/EXPERIMENT/ (never checkpoints). TRAIN_ARGS is added to every train command, e.g.
-# TRAIN_ARGS="--address 127.0.0.1:6390" to queue several experiments' seeds on one Ray cluster.
+# $(call results,EXPERIMENT,TRAIN_ARGS): train experiments/EXPERIMENT.yaml into runs/, then
+# $(call evaluated,EXPERIMENT): evaluate it (100 episodes per seed), draw it, and copy the small
+# files docs/results.md shows into results/EXPERIMENT/ (never checkpoints). TRAIN_ARGS is added
+# to every train command, e.g. TRAIN_ARGS="--address 127.0.0.1:6390" for a Ray cluster.
 define results
 	rm -rf runs/$(1)
 	$(VENV)/bin/corl-inspect train experiments/$(1).yaml --output runs $(2) $(TRAIN_ARGS)
+	$(call evaluated,$(1))
+endef
+
+define evaluated
 	$(VENV)/bin/corl-inspect evaluate runs/$(1) --episodes 100
 	$(VENV)/bin/corl-inspect report runs/$(1) --episodes 0 1
 	rm -rf results/$(1) && mkdir -p results/$(1)
@@ -168,8 +172,11 @@ safety-row-a-blinn-phong-rest: install
 # the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it.
 .PHONY: time-to-result
 time-to-result: install
-	$(call results,time_to_result_binary,$(TRAIN_ARGS_time_to_result))
-	$(call results,time_to_result_blinn_phong,$(TRAIN_ARGS_time_to_result))
+	rm -rf runs/time_to_result_binary runs/time_to_result_blinn_phong runs/time_to_result_binary+time_to_result_blinn_phong
+	$(VENV)/bin/corl-inspect train experiments/time_to_result_binary.yaml \
+	   --with experiments/time_to_result_blinn_phong.yaml --output runs $(TRAIN_ARGS_time_to_result) $(TRAIN_ARGS)
+	$(call evaluated,time_to_result_binary)
+	$(call evaluated,time_to_result_blinn_phong)
 	$(PY) benchmarks/time_to_result.py --binary runs/time_to_result_binary --blinn-phong runs/time_to_result_blinn_phong
 
 # An ablation row through a grid (docs/training.md, "A grid of settings"): both variants trained as

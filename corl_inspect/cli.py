@@ -2,7 +2,8 @@
 
     corl-inspect check EXPERIMENT [--set KEY=VALUE ...] [--list-modules]   validate, print the resolved file
     corl-inspect rollout EXPERIMENT [--episodes N] [...]       random-policy episodes, summarised
-    corl-inspect train EXPERIMENT [--seeds S ...] [--timesteps N] [--output DIR] [--address A [--insecure-cluster]] [--resume]
+    corl-inspect train EXPERIMENT [--with EXPERIMENT ...] [--seeds S ...] [--timesteps N] [--output DIR]
+        [--address A [--insecure-cluster]] [--resume]
     corl-inspect status RUN_DIR                                 the sweep's table, while it runs or after
     corl-inspect evaluate RUN_DIR [--episodes 100] [--checkpoint final|best|PATH] [--seeds S ...] [--set KEY=VALUE ...]
         [--actions mean|sampled] [--output DIR]
@@ -71,20 +72,28 @@ def _train(args) -> int:
         overrides.append(f"training.seeds=[{', '.join(str(s) for s in args.seeds)}]")
     if args.timesteps:
         overrides.append(f"training.timesteps={args.timesteps}")
-    experiment = load_experiment(args.experiment, overrides)
     budget_given = args.timesteps or any(o.split("=", 1)[0].strip() == "training.timesteps" for o in overrides)
-    if args.resume and not budget_given:  # the run's own budget, not the file's, unless one is asked for
-        from corl_inspect.training.resume import run_budget
 
-        budget = run_budget(Path(args.output), experiment.name)
-        if budget is not None and budget != experiment.training.timesteps:
-            print(f"resuming at the run folder's budget of {budget:,} env steps per seed (--timesteps to change it)")
-            experiment = load_experiment(args.experiment, [*overrides, f"training.timesteps={budget}"])
+    def loaded(files):
+        experiment = load_experiment(files, overrides)
+        if args.resume and not budget_given:  # the run's own budget, not the file's, unless one is asked for
+            from corl_inspect.training.resume import run_budget
+
+            budget = run_budget(Path(args.output), experiment.name)
+            if budget is not None and budget != experiment.training.timesteps:
+                print(f"{experiment.name}: resuming at the run folder's budget of {budget:,} env steps per seed "
+                      "(--timesteps to change it)")
+                experiment = load_experiment(files, [*overrides, f"training.timesteps={budget}"])
+        return experiment
+
+    experiment = loaded(args.experiment)
+    together = [loaded(file) for file in args.together]  # each with the same --set, --seeds and --timesteps
     from corl_inspect.training.sweep import train
 
     try:
         results = train(experiment, Path(args.output), address=args.address, resume=args.resume,
-                        quiet=not args.verbose, insecure_cluster=args.insecure_cluster, grid_options=args.grid)
+                        quiet=not args.verbose, insecure_cluster=args.insecure_cluster, grid_options=args.grid,
+                        together=together)
     except KeyboardInterrupt:  # before Tune took over Ctrl-C (planning, Ray's start) or a second one
         print(f"interrupted: `corl-inspect train ... --output {args.output} --resume` goes on from each seed's newest "
               "checkpoint", file=sys.stderr)
@@ -195,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     tr.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2",
                     help="train every combination of these values (repeatable; added to the file's grid:), each "
                          "for every seed, into RUN/<experiment>/<variant>/seed_<s>")
+    tr.add_argument("--with", dest="together", action="append", default=[], metavar="EXPERIMENT",
+                    help="another experiment trained in the same Tune run (repeatable): the seeds of all queue for "
+                         "the same CPUs, each experiment into its own run folder as if trained alone")
     tr.add_argument("--resume", action="store_true", help="continue an interrupted run from its checkpoints")
     tr.add_argument("--verbose", action="store_true", help="show Ray's worker output")
     tr.set_defaults(run=_train)

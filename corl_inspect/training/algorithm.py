@@ -95,7 +95,10 @@ class ExperimentPPO(PPO):
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()
             self._reached_bar = self._reached_bar or self.meets_bar(result["inspection_eval"])
-        result["reached_bar"] = int(self._reached_bar)  # Tune stops the trial at 1 (sweep.train)
+        result["reached_bar"] = int(self._reached_bar)
+        # Tune stops the trial at 1 (sweep.train): at this trial's own budget, or at its bar
+        budget = self.experiment.training.timesteps if self.experiment.training else None
+        result["finished"] = int(self._reached_bar or (budget is not None and total >= budget))
         return result
 
     def meets_bar(self, evaluation: dict) -> bool:

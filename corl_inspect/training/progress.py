@@ -8,6 +8,7 @@ trial starts, a `progress.csv` row per iteration, old checkpoints pruned. In the
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -66,20 +67,23 @@ def key_of(trial) -> tuple[str, int]:
 
 
 def trial_dir_name(trial) -> str:
-    """Tune's name for the trial's folder: `seed_<s>`; in a grid `<variant>@seed_<s>`, a link to
-    `<variant>/seed_<s>` (`link_variant_folders`), since Tune's folder names are flat."""
+    """Tune's name for the trial's folder: `seed_<s>`; in a grid (or trained together)
+    `<variant>@seed_<s>`, a link to the seed folder (`link_trial_folders`), since Tune's folder
+    names are flat."""
     variant = variant_of(trial)
     return f"{variant}@{seed_dir_name(seed_of(trial))}" if variant else seed_dir_name(seed_of(trial))
 
 
-def link_variant_folders(folder: Path, keys: list[tuple[str, int]]) -> None:
-    """Make each grid trial's folder `<variant>/seed_<s>` and Tune's flat name for it a relative link."""
-    for variant, seed in keys:
-        real = folder / variant / seed_dir_name(seed)
+def link_trial_folders(tune_folder: Path, trials: list[tuple[str, int, Path]]) -> None:
+    """For each (variant, seed, run folder): make the seed folder, and Tune's flat name for it in
+    `tune_folder` a relative link to it (`<variant>/seed_<s>` in a grid, `../<experiment>/seed_<s>`
+    trained together)."""
+    for variant, seed, run_folder in trials:
+        real = run_folder / seed_dir_name(seed)
         real.mkdir(parents=True, exist_ok=True)
-        link = folder / f"{variant}@{seed_dir_name(seed)}"
+        link = tune_folder / f"{variant}@{seed_dir_name(seed)}"
         if not link.is_symlink():
-            link.symlink_to(Path(variant) / seed_dir_name(seed), target_is_directory=True)
+            link.symlink_to(os.path.relpath(real, tune_folder), target_is_directory=True)
 
 
 def seed_folder_of(trial) -> SeedFolder:
@@ -88,12 +92,15 @@ def seed_folder_of(trial) -> SeedFolder:
 
 
 class RunRecorder(tune.Callback):
-    def __init__(self, experiment: Experiment, view: LiveView, log_file: Path) -> None:
+    """`logs`: experiments trained together, name -> its own train.log (their trials' variant is
+    the experiment's name); else every line goes to `log_file`."""
+
+    def __init__(self, experiment: Experiment, view: LiveView, log_file: Path, logs: dict[str, Path] | None = None) -> None:
         self.experiment = experiment
-        self.keep = experiment.training.keep_checkpoints
-        self.names = progress_columns(experiment)
         self.view = view
         self.log_file = log_file
+        self.logs = dict(logs or {})
+        self._columns: dict[str, list[str]] = {}  # variant -> its progress.csv columns
         self._fresh: set[str] = set()  # trials whose progress file was checked this session
         self._started: set[str] = set()  # trials whose start was recorded this session
         self.retries: dict[tuple[str, int], int] = {}  # (variant, seed) -> restarts after its process died
@@ -106,32 +113,40 @@ class RunRecorder(tune.Callback):
         if trial.trial_id in self._started:  # a retry: on_trial_recover recorded it
             return
         self._started.add(trial.trial_id)
-        seed_folder_of(trial).write_start(self._experiment(trial), run_info({
-            "experiment": self.experiment.name, "seed": seed_of(trial), **({"variant": variant_of(trial)}
-                                                                          if variant_of(trial) else {})}))
+        variant = variant_of(trial)
+        named = {"experiment": variant} if variant in self.logs else {
+            "experiment": self.experiment.name, **({"variant": variant} if variant else {})}
+        seed_folder_of(trial).write_start(self._experiment(trial), run_info({**named, "seed": seed_of(trial)}))
 
     def _experiment(self, trial) -> Experiment:
-        """The experiment the trial trains: its grid variant's, else the sweep's."""
+        """The experiment the trial trains: its grid variant's (or its own, trained together), else the sweep's."""
         from corl_inspect.training.rllib_env import experiment_of
 
         return experiment_of(trial.config["env_config"]) if variant_of(trial) else self.experiment
 
+    def _names(self, trial) -> list[str]:
+        """The trial's progress.csv columns (its own experiment's: a variant may add a reward term)."""
+        variant = variant_of(trial)
+        if variant not in self._columns:
+            self._columns[variant] = progress_columns(self._experiment(trial))
+        return self._columns[variant]
+
     def on_trial_result(self, iteration, trials, trial, result, **info) -> None:
-        folder = seed_folder_of(trial)
-        line = row(result, self.names)
+        folder, names = seed_folder_of(trial), self._names(trial)
+        line = row(result, names)
         if trial.trial_id not in self._fresh:  # resumed: drop rows past the checkpoint we restart from
             self._fresh.add(trial.trial_id)
-            folder.restart_progress(self.names, from_iteration=line["iteration"])
+            folder.restart_progress(names, from_iteration=line["iteration"])
             self._close_board(trial)  # and TensorBoard forgets what was trained past the restart
             self._boards[trial.trial_id] = self._open_board(trial, purge_step=int(line["env_steps"] or 0))
             # which process to look at (py-spy, top, kill) for this session of the seed
             why = result.get("resumed_not_bit_for_bit")
-            self._log(f"{self.label(trial)}: trains in process {result.get('pid', '?')} on "
+            self._log(trial, f"{self.label(trial)}: trains in process {result.get('pid', '?')} on "
                       f"{result.get('hostname', '?')} ({result.get('node_ip', '?')})"
                       + (f"; resumed from the weights, not bit for bit: {why}" if why else ""))
-        folder.append_progress(self.names, line)
+        folder.append_progress(names, line)
         self._board(trial, line)
-        self._log(self._line(trial, line))
+        self._log(trial, self._line(trial, line))
         self.view.result(key_of(trial), line)
 
     def _board(self, trial, line: dict[str, Any]) -> None:
@@ -140,7 +155,7 @@ class RunRecorder(tune.Callback):
         writer = self._boards.get(trial.trial_id) or self._open_board(trial)
         self._boards[trial.trial_id] = writer
         step = int(line["env_steps"] or 0)
-        for name in self.names[len(PROGRESS_HEAD):]:
+        for name in self._names(trial)[len(PROGRESS_HEAD):]:
             if line[name] != "":
                 writer.add_scalar(name, float(line[name]), global_step=step)
         writer.add_scalar("speed/env_steps_per_s", float(line["env_steps_per_s"] or 0.0), global_step=step)
@@ -160,23 +175,24 @@ class RunRecorder(tune.Callback):
         if writer is not None:
             writer.close()
 
-    def _log(self, text: str) -> None:
-        with self.log_file.open("a") as f:
+    def _log(self, trial, text: str) -> None:
+        with self.logs.get(variant_of(trial), self.log_file).open("a") as f:
             f.write(text + "\n")
 
-    def print(self, text: str) -> None:
-        """An event: into train.log and onto the console, above the table."""
-        self._log(text)
+    def print(self, trial, text: str) -> None:
+        """An event: into the trial's train.log and onto the console, above the table."""
+        self._log(trial, text)
         self.view.event(text)
 
     def _line(self, trial, line: dict[str, Any]) -> str:
+        names = self._names(trial)
         parts = [f"{self.label(trial)}", f"it {line['iteration']:4d}",
                  f"{int(line['env_steps'] or 0):>10,} steps", f"{line['env_steps_per_s'] or 0:>7,.0f} steps/s"]
-        for key in self.names[len(PROGRESS_HEAD):]:
+        for key in names[len(PROGRESS_HEAD):]:
             if key.startswith(("curriculum/", "train/")) and not key.startswith("train/rate_") and line[key] != "":
                 parts.append(f"{key.split('/', 1)[1]} {line[key]:.4g}")
-        if any(line[k] != "" for k in self.names if k.startswith("eval/")):
-            parts.append("eval " + " ".join(f"{k[5:]} {line[k]:.4g}" for k in self.names
+        if any(line[k] != "" for k in names if k.startswith("eval/")):
+            parts.append("eval " + " ".join(f"{k[5:]} {line[k]:.4g}" for k in names
                                             if k.startswith("eval/") and not k.startswith("eval/rate_") and line[k] != ""))
         return " | ".join(parts)
 
@@ -184,13 +200,13 @@ class RunRecorder(tune.Callback):
         state = read_trainer_state(Path(checkpoint.path))  # what the trainer saved in it, exactly
         write_checkpoint_mark(Path(checkpoint.path), state.get("iteration", 0), state.get("steps_before", 0),
                               bool(state.get("reached_bar", False)))
-        seed_folder_of(trial).prune_checkpoints(self.keep)
+        seed_folder_of(trial).prune_checkpoints(self._experiment(trial).training.keep_checkpoints)
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
-        seed_folder_of(trial).prune_checkpoints(self.keep, safe_age_s=0.0)
+        seed_folder_of(trial).prune_checkpoints(self._experiment(trial).training.keep_checkpoints, safe_age_s=0.0)
         self._close_board(trial)
         self.view.set(key_of(trial), "finished")
-        self.print(f"{self.label(trial)}: finished, in {trial.path}")
+        self.print(trial, f"{self.label(trial)}: finished, in {trial.path}")
 
     def on_trial_recover(self, iteration, trials, trial, **info) -> None:
         """The trial's process died and Tune restarts it from its last checkpoint: its progress
@@ -205,15 +221,17 @@ class RunRecorder(tune.Callback):
         resumed_from = trial.config.get("env_config", {}).get(CONTINUE_FROM, {}).get(str(seed))
         start = (Path(trial.checkpoint.path).name if trial.checkpoint else
                  Path(resumed_from).name if resumed_from else "the start")
-        self.print(f"{self.label(trial)}: its process died ({cause}); retry "
+        self.print(trial, f"{self.label(trial)}: its process died ({cause}); retry "
                    f"{self.retries[key]} of {self.experiment.training.max_failures}, from {start}")
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self._close_board(trial)
         self.view.set(key_of(trial), "FAILED")
-        self.print(f"{self.label(trial)}: FAILED, see {trial.path}")
+        self.print(trial, f"{self.label(trial)}: FAILED, see {trial.path}")
 
     def label(self, trial) -> str:
-        """`smoke seed 0`, or `smoke lr=1e-4 seed 0` in a grid."""
+        """`smoke seed 0`, or `smoke lr=1e-4 seed 0` in a grid (trained together: the trial's experiment's name)."""
         variant = variant_of(trial)
+        if variant in self.logs:
+            return f"{variant} seed {seed_of(trial)}"
         return f"{self.experiment.name}{' ' + variant if variant else ''} seed {seed_of(trial)}"

@@ -53,10 +53,11 @@ def from_row(status: SeedStatus, row: dict[str, str], experiment: Experiment, co
         status.evaluation = _evaluation(row, experiment, columns)
 
 
-def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str]) -> list[str]:
-    """The table as aligned text lines (header first)."""
+def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str], label: str = "variant") -> list[str]:
+    """The table as aligned text lines (header first); `label`: the head of the variant column
+    ("experiment" for experiments trained together)."""
     grid = any(r.variant for r in rows)
-    head = [*(["variant"] if grid else []), "seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
+    head = [*([label] if grid else []), "seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
             *(f"eval {experiment.measure(c).label}" for c in columns), "status", "retries"]
     body = []
     for r in sorted(rows, key=lambda r: (r.variant, r.seed)):
@@ -123,8 +124,9 @@ class LiveView:
     table is printed as plain lines every `every_s` seconds and at the end."""
 
     def __init__(self, experiment: Experiment, keys: list[tuple[str, int]], printer: Callable[[str], None] = print,
-                 stream: TextIO | None = None, every_s: float = 60.0, redraw_s: float = 0.5) -> None:
-        self.experiment, self.columns = experiment, status_columns(experiment)
+                 stream: TextIO | None = None, every_s: float = 60.0, redraw_s: float = 0.5,
+                 label: str = "variant") -> None:
+        self.experiment, self.columns, self.label = experiment, status_columns(experiment), label
         budget = experiment.training.timesteps
         self.rows = {(v, s): SeedStatus(s, budget, variant=v) for v, s in keys}  # (variant, seed) -> row
         self.print = printer
@@ -146,8 +148,11 @@ class LiveView:
         status.status = "running"
         self.refresh()
 
-    def begin(self, key: tuple[str, int], env_steps: int, status: str) -> None:
+    def begin(self, key: tuple[str, int], env_steps: int, status: str, budget: int | None = None) -> None:
+        """Where a row starts; `budget`: its own env steps (a grid's variant or an experiment trained together)."""
         self.rows[key].env_steps, self.rows[key].status = env_steps, status
+        if budget is not None:
+            self.rows[key].budget = budget
 
     def set(self, key: tuple[str, int], status: str, retries: int | None = None) -> None:
         self.rows[key].status = status
@@ -167,7 +172,7 @@ class LiveView:
         if not force and now - self._last < self.every_s:
             return
         self._last = now
-        lines = render(list(self.rows.values()), self.experiment, self.columns)
+        lines = render(list(self.rows.values()), self.experiment, self.columns, self.label)
         if self.tty:
             self._erase()
             self.stream.write("\n".join(lines) + "\n")

@@ -1,5 +1,10 @@
 """`train`: one Tune trial per seed of an experiment, on embedded Ray or an existing cluster.
 
+Several experiments may train as one Tune run (`together`): their seeds queue for the same CPUs,
+so that no core waits while another experiment's seeds remain, and each experiment writes its own
+run folder exactly as if trained alone (Tune's own files and its links to the seed folders go to
+`OUTPUT/<name>+<name>...`).
+
 Everything that can be checked is checked before Ray starts (the experiment, the PPO settings
 through RLlib, the output folder, the CPUs a trial needs). A failing trial is reported with its
 cause and does not stop the other seeds. `resume=True` continues every unfinished seed from its
@@ -9,7 +14,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -19,7 +24,7 @@ from corl_inspect.run_folder import PROGRESS_FILE, SEED_PREFIX, TRAIN_LOG, LoadP
 from corl_inspect.saved_state import check_checkpoint
 from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
-from corl_inspect.training.progress import RunRecorder, link_variant_folders, trial_dir_name
+from corl_inspect.training.progress import RunRecorder, link_trial_folders, trial_dir_name
 from corl_inspect.training.rllib_env import trial_key
 from corl_inspect.training.resume import SeedStart, plan_resume
 from corl_inspect.training.status import LiveView
@@ -71,8 +76,8 @@ def _init_ray(address: str | None, quiet: bool, insecure_cluster: bool = False,
 
 @dataclass(frozen=True)
 class Unit:
-    """One trial to plan: a seed of the run, or of one grid variant."""
-    variant: str  # "" outside a grid
+    """One trial to plan: a seed of the run, of one grid variant, or of one experiment trained together."""
+    variant: str  # "" outside a grid; trained together: the experiment's name
     experiment: Experiment  # the variant's (the sweep's outside a grid)
     folder: Path  # the run folder its seed folder is in: RUN/<experiment>, or RUN/<experiment>/<variant>
     start: SeedStart
@@ -97,50 +102,92 @@ def _plan(experiment: Experiment, folder: Path, variants, resume: bool) -> list[
     return units
 
 
-def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
-          printer: Callable[[str], None] = print, quiet: bool = True,
-          insecure_cluster: bool = False, grid_options: Sequence[str] = ()) -> list[SeedResult]:
-    """Train every seed (of every grid variant) as one Tune run; see the module's docstring."""
-    from ray import tune
-
-    from corl_inspect.training.algorithm import ExperimentPPO
-    from corl_inspect.training.rllib_env import CONTINUE_FROM, SEED, VARIANT
-    from corl_inspect.training.ppo_config import env_config, ppo_config
-
-    if experiment.training is None or experiment.algorithm is None:
-        raise ExperimentError("training needs the algorithm: and training: sections", key="training")
-    training = experiment.training
-    config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
-    grid = grid_of(experiment, grid_options)
-    variants = grid_variants(experiment, grid) if grid else []
-    for variant in variants:
-        ppo_config(variant.experiment)  # and each variant's
-    folder = RunFolder.of(output, experiment.name).path
+def _check_run_folder(folder: Path, resume: bool, grid: Sequence[str]) -> None:
+    """A new run needs an empty folder; a resume needs the run, with the grid it was trained with."""
     if resume and not folder.is_dir():
         raise ExperimentError("nothing to resume: the run folder does not exist", given=str(folder),
                               allowed="the --output and experiment of an earlier run")
     if not resume and folder.exists() and any(folder.iterdir()):
         raise ExperimentError("the run folder exists already (use --resume to continue it, or another --output)",
                               given=str(folder))
-    if resume and bool(variants) != (folder / GRID_FILE).is_file():
+    if resume and bool(grid) != (folder / GRID_FILE).is_file():
         raise ExperimentError("a grid run is resumed with its grid, a plain run without one", file=str(folder),
-                              key="grid", given=[v.name for v in variants] or None,
+                              key="grid", given=list(grid) or None,
                               allowed="the grid: (or --grid) the run was trained with, values may be added"
                               if (folder / GRID_FILE).is_file() else "no grid")
+
+
+def _check_together(experiments: Sequence[Experiment], grid_options: Sequence[str]) -> None:
+    """Experiments trained together: distinct names, no grids, and the settings Tune holds for
+    the whole run (checkpoint frequency, retries) the same."""
+    names = [e.name for e in experiments]
+    if len(set(names)) < len(names):
+        raise ExperimentError("experiments trained together need distinct names (each names its run folder)",
+                              key="name", given=names)
+    if grid_options or any(grid_of(e) for e in experiments):
+        raise ExperimentError("a grid experiment trains on its own, not together with others", key="grid",
+                              given=[e.name for e in experiments if grid_of(e)] or list(grid_options),
+                              allowed="train the grid alone, or list its variants as experiments")
+    for key in ("checkpoint_every", "max_failures"):
+        values = {e.name: getattr(e.training, key) for e in experiments}
+        if len(set(values.values())) > 1:
+            raise ExperimentError("experiments trained together share Tune's run, and with it this setting",
+                                  key=f"training.{key}", given=values, allowed="the same value in every experiment")
+
+
+def train(experiment: Experiment, output: Path, address: str | None = None, resume: bool = False,
+          printer: Callable[[str], None] = print, quiet: bool = True,
+          insecure_cluster: bool = False, grid_options: Sequence[str] = (),
+          together: Sequence[Experiment] = ()) -> list[SeedResult]:
+    """Train every seed (of every grid variant, of every experiment `together` with this one) as
+    one Tune run; see the module's docstring."""
+    from ray import tune
+
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.rllib_env import CONTINUE_FROM, SEED, VARIANT
+    from corl_inspect.training.ppo_config import env_config, ppo_config
+
+    experiments = [experiment, *together]
+    for e in experiments:
+        if e.training is None or e.algorithm is None:
+            raise ExperimentError("training needs the algorithm: and training: sections", key="training",
+                                  given=e.name)
+    if together:
+        _check_together(experiments, grid_options)
+    training = experiment.training
+    config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
+    for other in together:
+        ppo_config(other)
+    grid = grid_of(experiment, grid_options)
+    variants = grid_variants(experiment, grid) if grid else []
+    for variant in variants:
+        ppo_config(variant.experiment)  # and each variant's
+    folders = {e.name: RunFolder.of(output, e.name).path for e in experiments}
+    for where in folders.values():
+        _check_run_folder(where, resume, [v.name for v in variants])
+    folder = folders[experiment.name]
+    # Tune's folder: the run folder, or trained together, one beside the experiments' run folders
+    tune_folder = folder.parent / "+".join(folders) if together else folder
     # each (variant, seed): where it starts, from the checkpoints on disk (the experiment compared first)
-    units = _plan(experiment, folder, variants, resume)
+    units = _plan(experiment, folder, variants, resume) if not together else [
+        Unit(e.name, e, folders[e.name], u.start) for e in experiments for u in _plan(e, folders[e.name], [], resume)]
     folder.parent.mkdir(parents=True, exist_ok=True)
     to_train = [u for u in units if not u.start.done]
     skipped = [_finished_result(u) for u in units if u.start.done]
     resumed = [(u, check_checkpoint(u.start.checkpoint)) for u in to_train if u.start.checkpoint is not None]
 
     def said(u: Unit) -> str:
-        return f"  {u.variant + ' ' if u.variant else ''}{u.start.line(training.timesteps)}"
+        return f"  {u.variant + ' ' if u.variant else ''}{u.start.line(u.experiment.training.timesteps)}"
+
+    def summaries(results: list[SeedResult], seconds: float) -> None:
+        for e in experiments:  # trained together: each experiment's seeds under its own name
+            mine = [r for r in results if not together or r.variant == e.name]
+            printer(summary(e, [replace(r, variant="") for r in mine] if together else mine, seconds, folders[e.name]))
 
     if not to_train:  # said without starting Ray
         for u in units:
             printer(said(u))
-        printer(summary(experiment, skipped, 0.0, folder))
+        summaries(skipped, 0.0)
         return skipped
 
     address = address or os.environ.get("RAY_ADDRESS")
@@ -148,14 +195,16 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     import ray
 
     cpus = int(ray.cluster_resources().get("CPU", 0))
-    need = trial_cpus(experiment)
+    need = max(trial_cpus(e) for e in experiments)
     if need > cpus:
         raise ExperimentError(f"one seed needs {need} CPUs but the Ray cluster has {cpus}; the trial would wait forever",
                               key="algorithm.num_env_runners", given=experiment.algorithm.num_env_runners,
                               allowed=f"at most {cpus - 1}")
-    printer(f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps, "
-            f"{need} CPU(s) per seed, {cpus} CPU(s) in Ray ({'cluster ' + address if address else 'embedded'}): "
-            f"up to {max(cpus // need, 1)} seed(s) at once; writing {folder}")
+    what = (f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps" if not together else
+            " and ".join(f"{e.name} ({len(e.training.seeds)} seed(s) x {e.training.timesteps:,} env steps)"
+                         for e in experiments) + ", their seeds queued together")
+    printer(f"{what}, {need} CPU(s) per seed, {cpus} CPU(s) in Ray ({'cluster ' + address if address else 'embedded'}): "
+            f"up to {max(cpus // need, 1)} seed(s) at once; writing {', '.join(map(str, folders.values()))}")
     for u in units if resume else ():
         printer(said(u))
     for where in dict.fromkeys(u.folder for u, _ in resumed):  # what a resume loads, checked before Ray started
@@ -165,7 +214,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     def starts_from(chosen: list[Unit]) -> dict[str, str]:
         return {str(u.start.seed): str(u.start.checkpoint) for u in chosen if u.start.checkpoint is not None}
 
-    if variants:  # one trial per (variant, seed), each carrying its variant's experiment and seed;
+    if variants or together:  # one trial per (variant, seed), each carrying its variant's experiment and seed;
         # ExperimentPPO builds its PPO settings from them (one grid: Tune would cross two)
         param_space = {**config.to_dict(), "env_config": tune.grid_search([
             {**env_config(u.experiment), VARIANT: u.variant, SEED: u.start.seed, CONTINUE_FROM: starts_from([u])}
@@ -173,24 +222,26 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     else:
         config.environment(env_config={**config.env_config, CONTINUE_FROM: starts_from(to_train)})
         param_space = config.debugging(seed=tune.grid_search([u.start.seed for u in to_train]))
-    folder.mkdir(parents=True, exist_ok=True)
+    tune_folder.mkdir(parents=True, exist_ok=True)
     if variants:
         write_grid_file(folder, grid, variants)
-        link_variant_folders(folder, [(u.variant, u.start.seed) for u in to_train])
         printer(f"grid: {len(variants)} variant(s) x {len(training.seeds)} seed(s), {len(to_train)} trial(s) to "
                 f"train: {', '.join(v.name for v in variants)}")
-    view = LiveView(experiment, [u.key for u in units], printer)
+    if variants or together:
+        link_trial_folders(tune_folder, [(u.variant, u.start.seed, u.folder) for u in to_train])
+    view = LiveView(experiment, [u.key for u in units], printer, label="experiment" if together else "variant")
     for u in units:  # where each begins (those already at the budget: finished)
-        view.begin(u.key, u.start.env_steps, "finished" if u.start.done else "pending")
-    recorder = RunRecorder(experiment, view, folder / TRAIN_LOG)
+        view.begin(u.key, u.start.env_steps, "finished" if u.start.done else "pending", u.experiment.training.timesteps)
+    logs = {e.name: folders[e.name] / TRAIN_LOG for e in together and experiments}  # each its own train.log
+    recorder = RunRecorder(experiment, view, folder / TRAIN_LOG, logs=logs)
     from ray.tune.logger import JsonLoggerCallback
 
     run_config = tune.RunConfig(
-        name=experiment.name,
-        storage_path=str(folder.parent),
-        # at the budget, or at the bar of training.stop_when (ExperimentPPO.meets_bar; 0 without one, so a
-        # grid's variants may each set their own)
-        stop={"env_steps_total": training.timesteps, "reached_bar": 1},
+        name=tune_folder.name,
+        storage_path=str(tune_folder.parent),
+        # at its own budget or at the bar of training.stop_when (ExperimentPPO.step: each trial, a grid's
+        # variant or an experiment trained together, has its own)
+        stop={"finished": 1},
         # no num_to_keep: Tune's pruning races its own snapshots (see SeedFolder.prune_checkpoints)
         checkpoint_config=tune.CheckpointConfig(checkpoint_frequency=training.checkpoint_every,
                                                 checkpoint_at_end=True),
@@ -210,7 +261,7 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     view.close()
     by_key = {u.key: u for u in units}
     results = [_seed_result(r, recorder.retries, by_key) for r in grid_result] + skipped
-    printer(summary(experiment, results, time.perf_counter() - start, folder))
+    summaries(results, time.perf_counter() - start)
     if any(r.status == "STOPPED" for r in results):
         printer(f"stopped before the budget: `corl-inspect train ... --output {folder.parent} --resume` goes on from "
                 "each seed's newest checkpoint")
