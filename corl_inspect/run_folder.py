@@ -186,7 +186,9 @@ class SeedFolder:
         keep = [r for r in rows if int(r["iteration"]) < from_iteration]
         if len(keep) < len(rows):
             write_csv(self.folder / f"{PROGRESS_FILE}.{time.time_ns()}.dropped", rows[len(keep):])
-        write_csv(self.folder / PROGRESS_FILE, keep, columns)
+        if rows and set(rows[0]) - set(columns):  # written under more columns (an older version): kept whole
+            write_csv(self.folder / f"{PROGRESS_FILE}.{time.time_ns()}.columns", rows)
+        write_csv(self.folder / PROGRESS_FILE, [{c: r.get(c, "") for c in columns} for r in keep], columns)
 
     def append_progress(self, columns: list[str], row: dict[str, Any]) -> None:
         with (self.folder / PROGRESS_FILE).open("a", newline="") as f:

@@ -40,7 +40,8 @@ def test_two_experiments_train_as_one_run_each_into_its_own_folder(ray_session, 
         assert sorted(p.name for p in run.iterdir()) == ["seed_0", "seed_1", "train.log"]  # as if alone
         log = (run / "train.log").read_text()
         assert f"{name} seed 0: finished" in log and f"{name} seed 1: finished" in log
-        assert ("smoke_longer seed" in log) == (name == "smoke_longer")  # only its own trials' lines
+        other_name = "smoke_longer" if name == "smoke" else "smoke"
+        assert f"{other_name} seed" not in log  # only its own trials' lines
         for seed in (0, 1):
             progress = read_csv(run / f"seed_{seed}" / "progress.csv")
             assert [int(r["iteration"]) for r in progress] == list(range(1, iterations + 1))
@@ -77,6 +78,8 @@ def test_what_cannot_train_together_is_refused_before_ray_starts(tmp_path):
          "grid experiment trains on its own", "grid"),
         (load_experiment(_other(tmp_path, "sparse"), ["training.checkpoint_every=5"]),
          "share Tune's run", "training.checkpoint_every"),
+        (load_experiment(_other(tmp_path, "stubborn"), ["training.max_failures=0"]),
+         "share Tune's run", "training.max_failures"),
     ]
     for other, message, key in cases:
         with pytest.raises(ExperimentError, match=message) as exc:
@@ -93,12 +96,76 @@ def test_what_cannot_train_together_is_refused_before_ray_starts(tmp_path):
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["smoke_longer"]  # nothing written
 
 
-def test_the_command_line_trains_with_another_experiment(tmp_path):
+def test_the_command_line_trains_with_another_experiment(tmp_path, monkeypatch):
     """`--with` loads the other file with the same --set, --seeds and --timesteps; a bad one is
     refused with the file's error before anything is written."""
     from corl_inspect.cli import main
+    from corl_inspect.training import sweep
 
+    called = {}
+    monkeypatch.setattr(sweep, "train", lambda experiment, output, **kw: called.update(kw, first=experiment) or [])
+    assert main(["train", str(SMOKE), "--with", str(_other(tmp_path)), "--seeds", "3", "4", "--timesteps", "960",
+                 "--set", "algorithm.lr=1e-4", "--output", str(tmp_path / "runs")]) == 0
+    (other,) = called["together"]
+    for e in (called["first"], other):
+        assert e.training.seeds == [3, 4] and e.training.timesteps == 960 and e.algorithm.lr == 1e-4
+    assert [called["first"].name, other.name] == ["smoke", "smoke_longer"]
+    monkeypatch.undo()
     bad = tmp_path / "bad.yaml"
     bad.write_text(f"name: bad\nextends: {SMOKE}\nalgorithm: {{lr: -1}}\n")
     assert main(["train", str(SMOKE), "--with", str(bad), "--output", str(tmp_path / "runs")]) == 2
     assert not (tmp_path / "runs").exists()
+
+
+def test_each_trial_reserves_the_cpus_its_own_experiment_needs():
+    """Tune sizes a trial from the experiment it carries, not from the sweep's settings."""
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import env_config, ppo_config
+
+    smoke, wider = load_experiment(SMOKE), load_experiment(SMOKE, ["algorithm.num_env_runners=1", "name=wider"])
+    config = {**ppo_config(smoke).to_dict(), "env_config": {**env_config(wider), "variant": "wider", "seed": 0}}
+    assert ExperimentPPO.default_resource_request(config).required_resources["CPU"] == 2
+    assert ExperimentPPO.default_resource_request(ppo_config(smoke).to_dict()).required_resources["CPU"] == 1
+
+
+def test_the_live_table_shows_each_experiments_own_columns(tmp_path):
+    from corl_inspect.training.status import LiveView
+
+    smoke = load_experiment(SMOKE)
+    other = load_experiment(_other(tmp_path), ["report.status=[points_inspected]"])
+    lines = []
+    view = LiveView(smoke, [("smoke", 0), ("smoke_longer", 0)], printer=lines.append, every_s=3600,
+                    label="experiment", experiments={"smoke": smoke, "smoke_longer": other})
+    view.result(("smoke_longer", 0), {"env_steps": 240, "eval/points_inspected": 7.0})
+    view.close()
+    head, _, row = lines[-3:]
+    assert head.split()[0] == "experiment" and "eval points inspected" in head and "eval delta-V [m/s]" in head
+    assert row.split()[:2] == ["smoke_longer", "0"] and "7" in row.split()
+
+
+def test_a_together_run_stopped_before_any_seed_began_resumes_from_the_start(ray_session, tmp_path):
+    """Killed after the seed folders were made but before a trial wrote to them: --resume trains
+    every seed from the start (a run folder with nothing at all in it is still refused)."""
+    from corl_inspect.training.sweep import train
+
+    from corl_inspect.training.progress import link_trial_folders
+
+    out = tmp_path / "runs"
+    (out / "smoke+smoke_longer").mkdir(parents=True)
+    link_trial_folders(out / "smoke+smoke_longer", [("smoke", 0, out / "smoke"), ("smoke_longer", 0, out / "smoke_longer")])
+    lines = []
+    results = train(load_experiment(SMOKE), out, resume=True, printer=lines.append,
+                    together=[load_experiment(_other(tmp_path))])
+    assert [r.status for r in results] == ["TERMINATED", "TERMINATED"]
+    assert "smoke_longer seed 0: new in this run folder" in "\n".join(lines)
+    assert len(read_csv(out / "smoke_longer" / "seed_0" / "progress.csv")) == 3
+    with pytest.raises(ExperimentError, match="nothing to resume"):
+        train(load_experiment(SMOKE), tmp_path / "elsewhere", resume=True, printer=lambda _: None,
+              together=[load_experiment(_other(tmp_path))])
+    # a folder of the experiment's name that Tune's folder does not link to is not taken for a run
+    stray = tmp_path / "stray"
+    (stray / "smoke" / "seed_0").mkdir(parents=True)
+    (stray / "smoke_longer" / "seed_0").mkdir(parents=True)
+    with pytest.raises(ExperimentError, match="not a run folder"):
+        train(load_experiment(SMOKE), stray, resume=True, printer=lambda _: None,
+              together=[load_experiment(_other(tmp_path))])

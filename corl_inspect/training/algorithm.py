@@ -38,6 +38,16 @@ class ExperimentPPO(PPO):
             config = variant.environment(env_config=config["env_config"])
         super().__init__(config=config, **kwargs)
 
+    @classmethod
+    def default_resource_request(cls, config):
+        """The CPUs Tune reserves for the trial: from the experiment it carries (a grid's variant or
+        an experiment trained together may ask for more env runners than the sweep's)."""
+        if isinstance(config, dict) and rllib_env.trial_key(config)[0]:
+            from corl_inspect.training.ppo_config import ppo_config
+
+            config = ppo_config(rllib_env.experiment_of(config["env_config"])).to_dict()
+        return super().default_resource_request(config)
+
     def setup(self, config) -> None:
         torch.set_num_threads(1)  # with in-process sampling, torch's threads fight the env for cores
         rllib_env.register()

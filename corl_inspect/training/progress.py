@@ -206,7 +206,7 @@ class RunRecorder(tune.Callback):
         seed_folder_of(trial).prune_checkpoints(self._experiment(trial).training.keep_checkpoints, safe_age_s=0.0)
         self._close_board(trial)
         self.view.set(key_of(trial), "finished")
-        self.print(trial, f"{self.label(trial)}: finished, in {trial.path}")
+        self.print(trial, f"{self.label(trial)}: finished, in {Path(trial.path).resolve()}")
 
     def on_trial_recover(self, iteration, trials, trial, **info) -> None:
         """The trial's process died and Tune restarts it from its last checkpoint: its progress
@@ -227,7 +227,7 @@ class RunRecorder(tune.Callback):
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self._close_board(trial)
         self.view.set(key_of(trial), "FAILED")
-        self.print(trial, f"{self.label(trial)}: FAILED, see {trial.path}")
+        self.print(trial, f"{self.label(trial)}: FAILED, see {Path(trial.path).resolve()}")
 
     def label(self, trial) -> str:
         """`smoke seed 0`, or `smoke lr=1e-4 seed 0` in a grid (trained together: the trial's experiment's name)."""

@@ -8,7 +8,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, TextIO
+from typing import Callable, Mapping, Sequence, TextIO
 
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, RunFolder, SeedFolder
@@ -53,18 +53,24 @@ def from_row(status: SeedStatus, row: dict[str, str], experiment: Experiment, co
         status.evaluation = _evaluation(row, experiment, columns)
 
 
-def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str], label: str = "variant") -> list[str]:
+def render(rows: list[SeedStatus], experiment: Experiment, columns: list[str], label: str = "variant",
+           others: Sequence[Experiment] = ()) -> list[str]:
     """The table as aligned text lines (header first); `label`: the head of the variant column
-    ("experiment" for experiments trained together)."""
+    ("experiment" for experiments trained together); `others`: experiments trained together,
+    whose curricula and evaluation columns join the table's (each row's values are its own)."""
     grid = any(r.variant for r in rows)
-    head = [*([label] if grid else []), "seed", "env steps", "of budget", "steps/s", "ETA", *experiment.curricula,
-            *(f"eval {experiment.measure(c).label}" for c in columns), "status", "retries"]
+    shown = [experiment, *others]
+    curricula = list(dict.fromkeys(name for e in shown for name in e.curricula))
+    columns = list(dict.fromkeys([*columns, *(c for e in others for c in status_columns(e))]))
+    labels = {c: next((e for e in shown if c in status_columns(e)), experiment).measure(c).label for c in columns}
+    head = [*([label] if grid else []), "seed", "env steps", "of budget", "steps/s", "ETA", *curricula,
+            *(f"eval {labels[c]}" for c in columns), "status", "retries"]
     body = []
     for r in sorted(rows, key=lambda r: (r.variant, r.seed)):
         eta = r.eta_s
         body.append([*([r.variant] if grid else []), str(r.seed), f"{r.env_steps:,}", f"{100.0 * r.env_steps / r.budget:.0f} %",
                      f"{r.steps_per_s:,.0f}", "" if eta is None else _duration(eta),
-                     *(f"{r.curricula[c]:.4g}" if c in r.curricula else "" for c in experiment.curricula),
+                     *(f"{r.curricula[c]:.4g}" if c in r.curricula else "" for c in curricula),
                      *(f"{r.evaluation[c]:.4g}" if c in r.evaluation else "" for c in columns),
                      r.status, str(r.retries)])
     widths = [max(len(line[i]) for line in [head, *body]) for i in range(len(head))]
@@ -125,8 +131,11 @@ class LiveView:
 
     def __init__(self, experiment: Experiment, keys: list[tuple[str, int]], printer: Callable[[str], None] = print,
                  stream: TextIO | None = None, every_s: float = 60.0, redraw_s: float = 0.5,
-                 label: str = "variant") -> None:
+                 label: str = "variant", experiments: Mapping[str, Experiment] | None = None) -> None:
+        """`experiments`: variant -> its experiment where rows differ (trained together); else every
+        row is read with the sweep's `experiment`."""
         self.experiment, self.columns, self.label = experiment, status_columns(experiment), label
+        self.experiments = dict(experiments or {})
         budget = experiment.training.timesteps
         self.rows = {(v, s): SeedStatus(s, budget, variant=v) for v, s in keys}  # (variant, seed) -> row
         self.print = printer
@@ -144,7 +153,9 @@ class LiveView:
 
     def result(self, key: tuple[str, int], row: dict) -> None:
         status = self.rows[key]
-        from_row(status, {k: "" if v is None else str(v) for k, v in row.items()}, self.experiment, self.columns)
+        experiment = self.experiments.get(key[0], self.experiment)
+        columns = self.columns if experiment is self.experiment else status_columns(experiment)
+        from_row(status, {k: "" if v is None else str(v) for k, v in row.items()}, experiment, columns)
         status.status = "running"
         self.refresh()
 
@@ -172,7 +183,8 @@ class LiveView:
         if not force and now - self._last < self.every_s:
             return
         self._last = now
-        lines = render(list(self.rows.values()), self.experiment, self.columns, self.label)
+        others = [e for e in self.experiments.values() if e is not self.experiment]
+        lines = render(list(self.rows.values()), self.experiment, self.columns, self.label, others)
         if self.tty:
             self._erase()
             self.stream.write("\n".join(lines) + "\n")

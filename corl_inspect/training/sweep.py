@@ -22,6 +22,7 @@ from corl_inspect.errors import ExperimentError
 from corl_inspect.experiment import Experiment
 from corl_inspect.run_folder import PROGRESS_FILE, SEED_PREFIX, TRAIN_LOG, LoadPlan, RunFolder, seed_dir_name
 from corl_inspect.saved_state import check_checkpoint
+from corl_inspect.yaml_loader import origin_of
 from corl_inspect.grid import GRID_FILE, grid_of, write_grid_file
 from corl_inspect.grid import variants as grid_variants
 from corl_inspect.training.progress import RunRecorder, link_trial_folders, trial_dir_name
@@ -102,6 +103,22 @@ def _plan(experiment: Experiment, folder: Path, variants, resume: bool) -> list[
     return units
 
 
+def _plan_together(experiments: Sequence[Experiment], folders: dict[str, Path], tune_folder: Path,
+                   resume: bool) -> list[Unit]:
+    """Each experiment's seeds as a plain run's, in its own folder; on resume, an experiment none of
+    whose seeds began (the run was stopped first: its seed folders are empty, Tune's links to
+    them made) starts afresh."""
+    units = []
+    for e in experiments:
+        where = folders[e.name]
+        linked = any(tune_folder.glob(f"{e.name}@seed_*"))
+        began = any(where.glob("seed_*/experiment.yaml"))
+        starts = (plan_resume(e, where) if resume and (began or not linked)  # neither: not a run folder
+                  else [SeedStart(s, None, new=resume) for s in e.training.seeds])
+        units += [Unit(e.name, e, where, s) for s in starts]
+    return units
+
+
 def _check_run_folder(folder: Path, resume: bool, grid: Sequence[str]) -> None:
     """A new run needs an empty folder; a resume needs the run, with the grid it was trained with."""
     if resume and not folder.is_dir():
@@ -157,20 +174,24 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     training = experiment.training
     config = ppo_config(experiment)  # RLlib checks the settings here, before Ray starts
     for other in together:
-        ppo_config(other)
+        try:
+            ppo_config(other)
+        except ExperimentError as exc:  # named by its file, not only the key
+            raise exc.located(origin_of(other.origins, ("name",))) from None
     grid = grid_of(experiment, grid_options)
     variants = grid_variants(experiment, grid) if grid else []
     for variant in variants:
         ppo_config(variant.experiment)  # and each variant's
     folders = {e.name: RunFolder.of(output, e.name).path for e in experiments}
-    for where in folders.values():
-        _check_run_folder(where, resume, [v.name for v in variants])
     folder = folders[experiment.name]
     # Tune's folder: the run folder, or trained together, one beside the experiments' run folders
-    tune_folder = folder.parent / "+".join(folders) if together else folder
+    # (named in sorted order: `train B --with A --resume` goes on with `train A --with B`)
+    tune_folder = folder.parent / "+".join(sorted(folders)) if together else folder
+    for where in [*folders.values(), *([tune_folder] if together and not resume else [])]:
+        _check_run_folder(where, resume, [v.name for v in variants])
     # each (variant, seed): where it starts, from the checkpoints on disk (the experiment compared first)
-    units = _plan(experiment, folder, variants, resume) if not together else [
-        Unit(e.name, e, folders[e.name], u.start) for e in experiments for u in _plan(e, folders[e.name], [], resume)]
+    units = (_plan_together(experiments, folders, tune_folder, resume) if together
+             else _plan(experiment, folder, variants, resume))
     folder.parent.mkdir(parents=True, exist_ok=True)
     to_train = [u for u in units if not u.start.done]
     skipped = [_finished_result(u) for u in units if u.start.done]
@@ -195,10 +216,12 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     import ray
 
     cpus = int(ray.cluster_resources().get("CPU", 0))
-    need = max(trial_cpus(e) for e in experiments)
+    largest = max((u.experiment for u in to_train), key=trial_cpus)  # the trials left to train
+    need = trial_cpus(largest)
     if need > cpus:
         raise ExperimentError(f"one seed needs {need} CPUs but the Ray cluster has {cpus}; the trial would wait forever",
-                              key="algorithm.num_env_runners", given=experiment.algorithm.num_env_runners,
+                              file=origin_of(largest.origins, ("algorithm", "num_env_runners")),
+                              key="algorithm.num_env_runners", given=largest.algorithm.num_env_runners,
                               allowed=f"at most {cpus - 1}")
     what = (f"{experiment.name}: {len(training.seeds)} seed(s) x {training.timesteps:,} env steps" if not together else
             " and ".join(f"{e.name} ({len(e.training.seeds)} seed(s) x {e.training.timesteps:,} env steps)"
@@ -229,10 +252,12 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
                 f"train: {', '.join(v.name for v in variants)}")
     if variants or together:
         link_trial_folders(tune_folder, [(u.variant, u.start.seed, u.folder) for u in to_train])
-    view = LiveView(experiment, [u.key for u in units], printer, label="experiment" if together else "variant")
+    view = LiveView(experiment, [u.key for u in units], printer, label="experiment" if together else "variant",
+                    experiments={e.name: e for e in experiments} if together else None)
     for u in units:  # where each begins (those already at the budget: finished)
         view.begin(u.key, u.start.env_steps, "finished" if u.start.done else "pending", u.experiment.training.timesteps)
-    logs = {e.name: folders[e.name] / TRAIN_LOG for e in together and experiments}  # each its own train.log
+    # trained together, each experiment's trials write its own train.log
+    logs = {e.name: folders[e.name] / TRAIN_LOG for e in experiments} if together else {}
     recorder = RunRecorder(experiment, view, folder / TRAIN_LOG, logs=logs)
     from ray.tune.logger import JsonLoggerCallback
 
@@ -263,8 +288,9 @@ def train(experiment: Experiment, output: Path, address: str | None = None, resu
     results = [_seed_result(r, recorder.retries, by_key) for r in grid_result] + skipped
     summaries(results, time.perf_counter() - start)
     if any(r.status == "STOPPED" for r in results):
-        printer(f"stopped before the budget: `corl-inspect train ... --output {folder.parent} --resume` goes on from "
-                "each seed's newest checkpoint")
+        again = "".join(f" --with {e.name}" for e in together)
+        printer(f"stopped before the budget: `corl-inspect train ...{again} --output {folder.parent} --resume` goes on "
+                "from each seed's newest checkpoint")
     return results
 
 
