@@ -1,4 +1,4 @@
-"""Env steps and wall time per seed until the in-training evaluation first meets the bar.
+"""Env steps and wall time per seed until the in-training evaluation first meets the bar (and its confirmation, where run).
 
     .venv/bin/python benchmarks/time_to_result.py [--binary FOLDER ...] [--blinn-phong FOLDER ...]
 
@@ -40,7 +40,9 @@ def progress_files(folder: Path) -> dict[int, Path]:
 
 
 def first_at_bar(path: Path, bar: tuple[float, float, float]) -> tuple[int, float] | None:
-    """(env steps, wall s) of the first row whose evaluation meets the bar; None if none does."""
+    """(env steps, wall s) of the first row whose evaluation meets the bar, and where the run
+    confirmed the bars its evaluations met (`confirm/` columns: training.evaluation.confirm_episodes),
+    whose confirmation meets it too; None if none does."""
     inspected, delta_v, success = bar
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
@@ -49,11 +51,12 @@ def first_at_bar(path: Path, bar: tuple[float, float, float]) -> tuple[int, floa
         if missing:
             raise SystemExit(f"{path}: no column {', '.join(missing)} (an in-training evaluation with the "
                              "inspection metrics is needed)")
+        sources = ["eval", "confirm"] if "confirm/rate_success" in (reader.fieldnames or []) else ["eval"]
         for row in reader:
-            if not row.get("eval/inspected_fraction"):
-                continue  # no evaluation at this iteration
-            if (float(row["eval/inspected_fraction"]) >= inspected and float(row["eval/delta_v"]) <= delta_v
-                    and float(row["eval/rate_success"]) >= success):
+            if any(not row.get(f"{s}/inspected_fraction") for s in sources):
+                continue  # no evaluation (or no confirmation) at this iteration
+            if all(float(row[f"{s}/inspected_fraction"]) >= inspected and float(row[f"{s}/delta_v"]) <= delta_v
+                   and float(row[f"{s}/rate_success"]) >= success for s in sources):
                 return int(float(row["env_steps"])), float(row["wall_s"])
     return None
 

@@ -65,8 +65,11 @@ def progress_columns(experiment: Experiment) -> list[str]:
                   for source in ("train", "eval")]
     taught = (["learner/imitation_loss", "learner/imitation_active"]  # the teaching filter's term, last minibatch
               if experiment.teacher else [])
+    # the confirmation of a bar an evaluation met (training.evaluation.confirm_episodes): last, only where asked for
+    confirmed = ([f"confirm/{k}" for k in columns] + [f"confirm/rate_{o}" for o in experiment.outcomes]
+                 if experiment.training and experiment.training.evaluation.confirm_episodes else [])
     return (PROGRESS_HEAD + [f"curriculum/{c}" for c in experiment.curricula] + schedules + per_source[0]
-            + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms] + taught)
+            + per_source[1] + [f"{source}/{k}" for source in ("train", "eval") for k in terms] + taught + confirmed)
 
 
 SEED_PREFIX = "seed_"

@@ -119,6 +119,9 @@ class EvaluationSpec(Strict):
     episodes: int = Field(gt=0)
     seed: int = Field(ge=0, description="seed of the evaluation starts (the same every time)")
     overrides: list[str] = Field(default_factory=list, description="KEY=VALUE changes for the evaluation env")
+    confirm_episodes: int = Field(default=0, ge=0, description="when an evaluation meets training.stop_when: this "
+                                  "many episodes more, from other starts (seed + 1), must meet it too before the seed "
+                                  "stops (0: the evaluation alone decides)")
 
 
 class Bound(Strict):
@@ -149,6 +152,13 @@ class TrainingSpec(Strict):
     stop_when: dict[str, Bound] = Field(
         default_factory=dict, description="episode column or rate_<outcome> -> bound: a seed stops, finished, at the "
         "first in-training evaluation whose means meet every bound (none: at training.timesteps)")
+
+    @model_validator(mode="after")
+    def _confirms_a_bar(self):
+        if self.evaluation.confirm_episodes and not self.stop_when:
+            raise ValueError("evaluation.confirm_episodes confirms the bar of training.stop_when, which is not given: "
+                             "give a stop_when, or confirm_episodes 0")
+        return self
 
     @field_validator("seeds")
     @classmethod

@@ -4,10 +4,13 @@
 # -0.1 per N it corrects), the one whose seeds all reached the bar (docs/performance.md, "Time to
 # result"). `make time-to-result` runs this and its Blinn-Phong sibling, then evaluates both.
 name: time_to_result_binary
-description: tuned_binary_rta_penalty, each seed stopped at the first in-training evaluation at the bar.
+description: tuned_binary_rta_penalty, each seed stopped at the first in-training evaluation at the bar, confirmed on 100 episodes.
 extends: tuned_binary_rta_penalty.yaml
 
 training:
+  # a bar met on the 10 evaluation episodes is confirmed on 100 more from other starts (seed
+  # 1001) before the seed stops, so that a lucky 10 does not end it
+  evaluation: {confirm_episodes: 100}
   stop_when:
     inspected_fraction: {at_least: 0.998}
     delta_v: {at_most: 14.46}        # m/s

@@ -4,10 +4,13 @@
 # filter in the loop, -0.1 per N it corrects). `make time-to-result` runs this and its binary
 # sibling, then evaluates both.
 name: time_to_result_blinn_phong
-description: tuned_blinn_phong_rta_penalty, each seed stopped at the first in-training evaluation at the bar.
+description: tuned_blinn_phong_rta_penalty, each seed stopped at the first in-training evaluation at the bar, confirmed on 100 episodes.
 extends: tuned_blinn_phong_rta_penalty.yaml
 
 training:
+  # a bar met on the 10 evaluation episodes is confirmed on 100 more from other starts (seed
+  # 1001) before the seed stops, so that a lucky 10 does not end it
+  evaluation: {confirm_episodes: 100}
   stop_when:
     inspected_fraction: {at_least: 0.988}
     delta_v: {at_most: 13.0}         # m/s

@@ -54,6 +54,20 @@ def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
     assert seed3.split()[3:] == ["20,000", "2.5"], done.stdout
     assert "not reached" in next(line for line in done.stdout.splitlines() if line.split()[1:3] == ["seed", "4"])
     assert "binary bar met by 1 of 2; env steps median 20,000, wall median 2.5 min" in done.stdout
+    # a run that confirmed its bars: the first row whose evaluation and confirmation both meet it
+    confirmed = tmp_path / "confirmed"
+    confirmed.mkdir()
+    head = header.strip() + ",confirm/inspected_fraction,confirm/delta_v,confirm/rate_success\n"
+    (confirmed / "progress_seed_0.csv").write_text(head + "\n".join([
+        "1,4000,30,,,,,,",
+        "2,8000,60,1.0,10.0,1.0,1.0,10.0,0.9",   # the evaluation at the bar, its confirmation not (success)
+        "3,12000,90,0.9,10.0,1.0,,,",            # not at the bar: no confirmation
+        "4,16000,120,1.0,10.0,1.0,1.0,14.0,1.0",  # both at it
+    ]) + "\n")
+    done = subprocess.run([sys.executable, "benchmarks/time_to_result.py", "--binary", str(confirmed)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "binary bar met by 1 of 1; env steps median 16,000, wall median 2.0 min" in done.stdout
 
 
 def test_the_sb3_yardstick_runs_on_both_wrappers():

@@ -233,6 +233,50 @@ def test_stop_when_ends_a_seed_at_the_first_evaluation_at_the_bar(ray_session, t
                                                                             (3, False, "TERMINATED")], results
 
 
+def test_a_bar_met_is_confirmed_on_more_episodes_before_the_seed_stops(ray_session, monkeypatch):
+    """With training.evaluation.confirm_episodes, an evaluation at the bar is followed by one on
+    that many episodes from other starts (seed + 1): the seed stops only if that meets the bar too,
+    and the confirmation's means are the row's confirm/ columns."""
+    from corl_inspect.run_folder import progress_columns
+    from corl_inspect.training.algorithm import ExperimentPPO
+    from corl_inspect.training.ppo_config import ppo_config
+    from corl_inspect.training.progress import row
+
+    experiment = load_experiment(SMOKE, ["training.evaluation.every=1", "training.evaluation.confirm_episodes=5",
+                                         "training.stop_when={rate_success: {at_least: 0.5}}"])
+    names = progress_columns(experiment)
+    assert names[-1] == "confirm/rate_timeout" and "confirm/inspected_fraction" in names
+    assert not any(n.startswith("confirm/") for n in progress_columns(load_experiment(SMOKE)))
+    algo = ExperimentPPO(config=ppo_config(experiment))
+    calls = []
+
+    def evaluate(episodes=None, seed=None):  # the quick one at the bar; its confirmation first not, then at it
+        calls.append((episodes, seed))
+        confirmed = len([c for c in calls if c[0]]) > 1
+        return {"rate_success": 1.0 if episodes is None or confirmed else 0.0}
+
+    monkeypatch.setattr(algo, "evaluate_policy", evaluate)
+    try:
+        first = algo.step()
+        assert calls == [(None, None), (5, 8)] and first["reached_bar"] == 0 and first["finished"] == 0
+        assert row({**first, "training_iteration": 1}, names)["confirm/rate_success"] == 0.0
+        second = algo.step()
+        assert calls[2:] == [(None, None), (5, 8)] and second["reached_bar"] == 1 and second["finished"] == 1
+        third = algo.step()  # at the bar already: no more confirmations
+        assert calls[4:] == [(None, None)] and third["reached_bar"] == 1 and "inspection_confirm" not in third
+    finally:
+        algo.stop()
+    # the real thing: a confirmation on 3 episodes of seed 8, beside the 2 of seed 7
+    real = ExperimentPPO(config=ppo_config(experiment))
+    try:
+        means = real.evaluate_policy(3, 8)
+        assert set(means) >= {"inspected_fraction", "rate_success"}
+    finally:
+        real.stop()
+    with pytest.raises(ExperimentError, match="confirms the bar of training.stop_when"):
+        load_experiment(SMOKE, ["training.evaluation.confirm_episodes=5"])
+
+
 def test_stop_when_names_what_it_may_read():
     with pytest.raises(ExperimentError, match="no such mean") as caught:
         load_experiment(SMOKE, ["training.stop_when={fuel: {at_most: 1.0}}"])

@@ -104,7 +104,8 @@ class ExperimentPPO(PPO):
         every = self.experiment.training.evaluation.every if self.experiment.training else 0
         if every and (self.iteration + 1) % every == 0:  # `iteration` is incremented after step()
             result["inspection_eval"] = self.evaluate_policy()
-            self._reached_bar = self._reached_bar or self.meets_bar(result["inspection_eval"])
+            if not self._reached_bar and self.meets_bar(result["inspection_eval"]):
+                self._reached_bar = self.confirms_bar(result)
         result["reached_bar"] = int(self._reached_bar)
         # Tune stops the trial at 1 (sweep.train): at this trial's own budget, or at its bar
         budget = self.experiment.training.timesteps if self.experiment.training else None
@@ -115,6 +116,16 @@ class ExperimentPPO(PPO):
         """Whether an evaluation's means meet every bound of training.stop_when (never without one)."""
         bar = self.experiment.training.stop_when if self.experiment.training else {}
         return bool(bar) and all(bound.met(evaluation[name]) for name, bound in bar.items())
+
+    def confirms_bar(self, result: dict) -> bool:
+        """Whether the bar an evaluation met holds on `training.evaluation.confirm_episodes` more
+        episodes from other starts (seed + 1), whose means go into the result (`confirm/` in
+        progress.csv); without them, the evaluation's word stands."""
+        spec = self.experiment.training.evaluation
+        if not spec.confirm_episodes:
+            return True
+        result["inspection_confirm"] = self.evaluate_policy(spec.confirm_episodes, spec.seed + 1)
+        return self.meets_bar(result["inspection_confirm"])
 
     def apply_log_std_cap(self) -> float | None:
         """Set the cap that the schedule gives at the env steps sampled so far on every copy of
@@ -129,11 +140,12 @@ class ExperimentPPO(PPO):
             lambda runner: runner.module is not None and runner.module.log_std_cap.fill_(cap))
         return cap
 
-    def evaluate_policy(self) -> dict:
-        """Means over the evaluation episodes (fixed seeded starts, deterministic policy)."""
+    def evaluate_policy(self, episodes: int | None = None, seed: int | None = None) -> dict:
+        """Means over the evaluation episodes (fixed seeded starts, deterministic policy); by
+        default `training.evaluation`'s number and seed."""
         spec = self.experiment.training.evaluation
-        episodes = first_episodes(self.evaluation_experiment, spec.episodes, spec.seed,
-                                  deterministic_policy(self.get_module()))
+        episodes = first_episodes(self.evaluation_experiment, episodes or spec.episodes,
+                                  spec.seed if seed is None else seed, deterministic_policy(self.get_module()))
         out = {k: float(np.mean([e[k] for e in episodes])) for k in self.experiment.episode_columns}
         for outcome in sorted(set(self.experiment.outcomes)):
             out[f"rate_{outcome}"] = float(np.mean([e["outcome"] == outcome for e in episodes]))

@@ -31,6 +31,7 @@ def row(result: dict[str, Any], names: list[str]) -> dict[str, Any]:
         "train/rate_": runners.get("outcome", {}),
         "train/": runners.get("episode", {}),
         "eval/": result.get("inspection_eval", {}),
+        "confirm/": result.get("inspection_confirm", {}),
         "learner/": result.get("learners", {}).get("default_policy", {}),
     }
     out: dict[str, Any] = {"iteration": result["training_iteration"], "env_steps": result.get("env_steps_total"),
