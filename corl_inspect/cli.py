@@ -104,7 +104,7 @@ def _train(args) -> int:
 
 
 def _run_dirs(args) -> list:
-    """The run folder given, or a grid's variant folders."""
+    """The run folder given, a grid's variant folders, or the run folders of experiments trained together."""
     from pathlib import Path
 
     from corl_inspect.grid import expand_runs
@@ -113,12 +113,17 @@ def _run_dirs(args) -> list:
 
 
 def _status(args) -> int:
+    from pathlib import Path
+
+    from corl_inspect.grid import together_folders
     from corl_inspect.training.status import render, status_columns, status_from_folder
 
-    tables = [status_from_folder(d) for d in _run_dirs(args)]
+    together = together_folders(Path(args.run_dir))  # experiments trained together: a row label each
+    tables = [status_from_folder(d, label=d.name if together else None) for d in _run_dirs(args)]
     experiment = tables[0][0]
     rows = [row for _, found in tables for row in found]
-    print("\n".join(render(rows, experiment, status_columns(experiment))))
+    print("\n".join(render(rows, experiment, status_columns(experiment), label="experiment" if together else "variant",
+                           others=[e for e, _ in tables[1:]] if together else ())))
     return 0
 
 

@@ -126,11 +126,23 @@ def write_grid_file(folder: Path, grid: Mapping[str, list[Any]], found: Sequence
 
 
 def expand_runs(folders: Sequence[Path]) -> list[Path]:
-    """Run folders, each grid's replaced by its variant folders (in grid.json's order)."""
+    """Run folders, each grid's replaced by its variant folders (in grid.json's order), and the
+    Tune folder of experiments trained together (`train A --with B`) by their run folders."""
     out: list[Path] = []
     for folder in folders:
-        out += variant_folders(folder) or [Path(folder)]
+        out += variant_folders(folder) or together_folders(folder) or [Path(folder)]
     return out
+
+
+def together_folders(folder: Path) -> list[Path] | None:
+    """The run folders beside it that the Tune folder of a together-run links to (its
+    `<experiment>@seed_<s>` links), by name; None for any other folder."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return None
+    targets = {p.resolve().parent for p in folder.glob("*@seed_*") if p.is_symlink()}
+    beside = sorted((t for t in targets if t.parent == folder.resolve().parent), key=lambda t: t.name)
+    return beside or None
 
 
 def variant_folders(folder: Path) -> list[Path] | None:

@@ -20,7 +20,7 @@ def _other(tmp_path, name="smoke_longer", extra=""):
     return path
 
 
-def test_two_experiments_train_as_one_run_each_into_its_own_folder(ray_session, tmp_path):
+def test_two_experiments_train_as_one_run_each_into_its_own_folder(ray_session, tmp_path, capsys):
     from corl_inspect.evaluation.evaluate import evaluate_run
     from corl_inspect.training.sweep import train
 
@@ -56,6 +56,17 @@ def test_two_experiments_train_as_one_run_each_into_its_own_folder(ray_session, 
     # each run folder evaluates as a run of its own
     evaluate_run(out / "smoke_longer", episodes=2, reps=50, printer=lambda _: None)
     assert (out / "smoke_longer" / "eval" / "summary.md").is_file() and not (out / "smoke" / "eval").exists()
+    # the Tune folder stands for both run folders: status shows both, labelled
+    from corl_inspect.cli import main
+    from corl_inspect.grid import expand_runs
+
+    assert expand_runs([tune_folder]) == [(out / "smoke").resolve(), (out / "smoke_longer").resolve()]
+    capsys.readouterr()
+    assert main(["status", str(tune_folder)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].split()[0] == "experiment"
+    assert [line.split()[:2] for line in table[1:]] == [["smoke", "0"], ["smoke", "1"], ["smoke_longer", "0"],
+                                                        ["smoke_longer", "1"]]
     # resumed together at a larger budget: each goes on from its checkpoints
     lines.clear()
     results = train(load_experiment(SMOKE, ["training.seeds=[0, 1]", "training.timesteps=960"]), out, resume=True,

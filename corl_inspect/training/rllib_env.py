@@ -30,7 +30,7 @@ def trial_key(config: dict[str, Any]) -> tuple[str, int]:
     return str(env.get(VARIANT, "")), int(env.get(SEED, config.get("seed", 0)))
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=64)  # the driver of a grid (or of experiments trained together) reads one per variant
 def _load_resolved(text: str) -> Experiment:
     return load_experiment(json.loads(text))
 

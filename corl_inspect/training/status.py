@@ -83,15 +83,17 @@ def _duration(seconds: float) -> str:
     return f"{hours}:{m:02d}:{s:02d}" if hours else f"{m}:{s:02d}"
 
 
-def status_from_folder(run_dir: Path, now: float | None = None) -> tuple[Experiment, list[SeedStatus]]:
-    """The table's rows from the files of a run folder, while its sweep runs or after."""
+def status_from_folder(run_dir: Path, now: float | None = None,
+                       label: str | None = None) -> tuple[Experiment, list[SeedStatus]]:
+    """The table's rows from the files of a run folder, while its sweep runs or after; `label`:
+    the rows' variant column (default: the variant's name in a grid, else none)."""
     run = RunFolder(Path(run_dir))
     seeds = run.checked_seeds()
     experiment = seeds[0].experiment()
     columns = status_columns(experiment)
     now = time.time() if now is None else now
     rows = []
-    variant = run.path.name if (run.path.parent / "grid.json").is_file() else ""
+    variant = label if label is not None else run.path.name if (run.path.parent / "grid.json").is_file() else ""
     for s in seeds:
         budget = int(s.experiment_data()["training"]["timesteps"])
         row = SeedStatus(s.seed, budget, variant=variant, retries=sum("retry" in r for r in s.restarts()))
