@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import statistics
+from datetime import datetime
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,10 +63,34 @@ def first_at_bar(path: Path, bar: tuple[float, float, float]) -> tuple[int, floa
     return None
 
 
+def seed_spans(folder: Path) -> list[tuple[float, float]]:
+    """(start, end) in Unix seconds of each seed of a run folder: its start from run_info.json
+    (written when the trial started), its end that plus the last progress row's wall_s; none
+    for a results folder (it keeps one run_info)."""
+    spans = []
+    for info in sorted(folder.glob("seed_*/run_info.json")):
+        progress = info.parent / "progress.csv"
+        rows = list(csv.DictReader(progress.open(newline=""))) if progress.is_file() else []
+        if rows:
+            start = datetime.fromisoformat(json.loads(info.read_text())["created"]).timestamp()
+            spans.append((start, start + float(rows[-1]["wall_s"])))
+    return spans
+
+
+def packing(spans: list[tuple[float, float]], cores: int) -> str:
+    """The seeds' own wall time, the span from the first start to the last end, and how busy
+    `cores` cores were over it."""
+    own = sum(end - start for start, end in spans)
+    span = max(end for _, end in spans) - min(start for start, _ in spans)
+    return (f"{len(spans)} seeds: their own wall times add up to {own / 60:.1f} min; first start to last end "
+            f"{span / 60:.1f} min; {cores} cores busy {100 * own / (cores * span):.0f} % of it")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--binary", nargs="*", type=Path, help="folders trained on the binary model")
     parser.add_argument("--blinn-phong", nargs="*", type=Path, help="folders trained on the Blinn-Phong model")
+    parser.add_argument("--cores", type=int, default=2, help="cores the runs shared, for the packing line (default 2)")
     args = parser.parse_args()
     chosen = {"binary": args.binary, "blinn_phong": args.blinn_phong}
     if all(v is None for v in chosen.values()):
@@ -84,6 +110,13 @@ def main() -> None:
                 f"; env steps median {statistics.median(h[0] for h in met):,.0f}, wall median "
                 f"{statistics.median(h[1] for h in met) / 60:.1f} min, max {max(h[1] for h in met) / 60:.1f} min"
                 if met else ""))
+    # run folders (not results folders): how the seeds filled the cores, each model and all together
+    spans = {folder: seed_spans(folder) for folders in chosen.values() for folder in folders or []}
+    if all(spans.values()) and spans:
+        for folder, found in spans.items():
+            print(f"  {folder.name}: {packing(found, args.cores)}")
+        if len(spans) > 1:
+            print(f"  all: {packing([s for found in spans.values() for s in found], args.cores)}")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
 """The benchmark scripts run (so they cannot rot), on tiny sizes; time_to_result on a hand-made file."""
+import json
 import os
 import subprocess
 import sys
@@ -68,6 +69,17 @@ def test_time_to_result_finds_the_first_evaluation_at_the_bar(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "binary bar met by 1 of 1; env steps median 16,000, wall median 2.0 min" in done.stdout
+    # run folders: how the seeds filled the cores (seed 0 from 0 to 120 s, seed 1 from 60 to 240 s)
+    run = tmp_path / "run"
+    for seed, (created, wall) in enumerate([("2026-12-18T10:00:00+00:00", 120), ("2026-12-18T10:01:00+00:00", 180)]):
+        (run / f"seed_{seed}").mkdir(parents=True)
+        (run / f"seed_{seed}" / "run_info.json").write_text(json.dumps({"created": created}))
+        (run / f"seed_{seed}" / "progress.csv").write_text(header + f"1,4000,{wall},1.0,10.0,1.0\n")
+    done = subprocess.run([sys.executable, "benchmarks/time_to_result.py", "--binary", str(run)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "run: 2 seeds: their own wall times add up to 5.0 min; first start to last end 4.0 min; 2 cores busy " \
+           "62 % of it" in done.stdout, done.stdout
 
 
 def test_the_sb3_yardstick_runs_on_both_wrappers():
