@@ -169,12 +169,14 @@ safety-row-a-blinn-phong-rest: install
 	  results/safety/tuned_blinn_phong_seeds_8_9_with_rta --output results/safety/tuned_blinn_phong_10_seeds_with_rta
 
 # Issue 16, "time to result": both models trained until each seed's in-training evaluation meets
-# the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it.
+# the bar (experiments/time_to_result_*.yaml), evaluated, drawn, and where each seed met it. Both
+# as one Tune run, Blinn-Phong's seeds queued first: they run longer, and binary's short ones then
+# fill the cores at the end (docs/performance.md, "Time to result").
 .PHONY: time-to-result
 time-to-result: install
 	rm -rf runs/time_to_result_binary runs/time_to_result_blinn_phong runs/time_to_result_binary+time_to_result_blinn_phong
-	$(VENV)/bin/corl-inspect train experiments/time_to_result_binary.yaml \
-	   --with experiments/time_to_result_blinn_phong.yaml --output runs $(TRAIN_ARGS_time_to_result) $(TRAIN_ARGS)
+	$(VENV)/bin/corl-inspect train experiments/time_to_result_blinn_phong.yaml \
+	   --with experiments/time_to_result_binary.yaml --output runs $(TRAIN_ARGS_time_to_result) $(TRAIN_ARGS)
 	$(call evaluated,time_to_result_binary)
 	$(call evaluated,time_to_result_blinn_phong)
 	$(PY) benchmarks/time_to_result.py --binary runs/time_to_result_binary --blinn-phong runs/time_to_result_blinn_phong
