@@ -127,3 +127,13 @@ def test_a_grid_resumes_extends_and_adds_values(ray_session, tmp_path):
     with pytest.raises(ExperimentError, match="resumed with its grid"):
         train(load_experiment(SMOKE, ["training.seeds=[0]", "training.timesteps=960"]), tmp_path, resume=True,
               printer=lambda _: None)
+
+
+def test_a_grid_of_budgets_trains_each_variant_to_its_own(ray_session, tmp_path):
+    """Each trial stops at its own experiment's budget, not at the sweep's."""
+    from corl_inspect.training.sweep import train
+
+    results = train(load_experiment(SMOKE), tmp_path, printer=lambda _: None,
+                    grid_options=["training.timesteps=480,960"])
+    assert sorted((r.variant, r.iterations, r.status) for r in results) == [
+        ("timesteps=480", 2, "TERMINATED"), ("timesteps=960", 4, "TERMINATED")], results
