@@ -1,13 +1,14 @@
 """Env-steps per second of the inspection environment, with a bare numpy step as the yardstick.
 
     .venv/bin/python benchmarks/env_throughput.py [--seconds 3] [--sizes 1 64 1024]
-        [--methods exact incremental] [--points 100 400 1600]
+        [--methods exact incremental] [--points 100 400 1600] [--rounds 1]
 
 For each illumination model and cluster method: the single gymnasium env and the vector env at
 each size, full observation (with clustering), uniform random actions drawn ahead of time. The
 yardstick, run in the same process, is a bare batched CW step plus cone and shadow tests with no
 plugins, no clustering and no info; figures are also printed as ratios to it, since machines are
-noisy. Then the cost against the number of chief points (binary model, the vector env at the
+noisy; with `--rounds R` the env and its yardstick alternate R times and the medians are printed,
+which holds on a machine whose speed drifts within a run. Then the cost against the number of chief points (binary model, the vector env at the
 largest two sizes): each figure as a ratio to the first point count's.
 Pin the process to one core for single-core figures: `taskset -c 0 ...`.
 """
@@ -48,7 +49,7 @@ def timed(step, seconds: float) -> float:
     return calls / elapsed
 
 
-def yardstick(num_envs: int, seconds: float) -> float:
+def yardstick_step(num_envs: int):
     """A bare numpy step of the same physics: CW step, Sun, cone and shadow test, no clustering."""
     rng = np.random.default_rng(0)
     ad, bd = zero_order_hold(*cw_matrices(0.001027, 12.0), 10.0)
@@ -69,7 +70,7 @@ def yardstick(num_envs: int, seconds: float) -> float:
         inspected[...] |= (x[:, :3] @ points.T >= 100.0) & (s @ points.T > 0)
         return inspected.sum(axis=1)
 
-    return timed(step, seconds) * num_envs
+    return step
 
 
 def experiment(path: Path, method: str, points: int | None = None):
@@ -79,7 +80,7 @@ def experiment(path: Path, method: str, points: int | None = None):
     return load_experiment(path, overrides)
 
 
-def vector_rate(exp, num_envs: int, seconds: float) -> float:
+def vector_step(exp, num_envs: int):
     env = corl_inspect.make_env(exp, num_envs=num_envs, seed=0)
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(-1, 1, (64, num_envs, 3))
@@ -89,10 +90,14 @@ def vector_rate(exp, num_envs: int, seconds: float) -> float:
         env.step(actions[k[0] % 64])
         k[0] += 1
 
-    return timed(step, seconds) * num_envs
+    return step
 
 
-def single_rate(exp, seconds: float) -> float:
+def vector_rate(exp, num_envs: int, seconds: float) -> float:
+    return timed(vector_step(exp, num_envs), seconds) * num_envs
+
+
+def single_step(exp):
     env = gym.make(corl_inspect.GYM_ID, experiment=exp, disable_env_checker=True)
     env.reset(seed=0)
     actions = np.random.default_rng(0).uniform(-1, 1, (64, 3)).astype(np.float32)
@@ -104,7 +109,21 @@ def single_rate(exp, seconds: float) -> float:
         if term or trunc:
             env.reset()
 
-    return timed(step, seconds)
+    return step
+
+
+def paired_rates(env_step, num_envs: int, seconds: float, rounds: int) -> tuple[float, float]:
+    """(env-steps/s, x yardstick) of `env_step` at `num_envs` copies: with `rounds` > 1 the env
+    and the yardstick alternate, `seconds` each, and both figures are the medians over the
+    rounds of each round's rate and of its ratio to the yardstick beside it."""
+    base_step = yardstick_step(num_envs)
+    rates, ratios = [], []
+    for _ in range(rounds):
+        base = timed(base_step, seconds) * num_envs
+        rate = timed(env_step, seconds) * num_envs
+        rates.append(rate)
+        ratios.append(rate / base)
+    return float(np.median(rates)), float(np.median(ratios))
 
 
 def main() -> None:
@@ -113,6 +132,9 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024], help="vector env sizes E")
     parser.add_argument("--methods", nargs="+", default=["exact", "incremental"], choices=["exact", "incremental"],
                         help="cluster sensor methods")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="alternate env and yardstick this many times per row, `--seconds` each; print "
+                             "medians (the ratio is then robust to a machine whose speed drifts)")
     parser.add_argument("--points", type=int, nargs="*", default=[100, 400, 1600],
                         help="chief point counts for the cost-against-points table (none: skip it)")
     args = parser.parse_args()
@@ -122,14 +144,13 @@ def main() -> None:
     for name, path in MODELS.items():
         for method in args.methods:
             exp = experiment(path, method)
-            base = yardstick(1, args.seconds)
-            rate = single_rate(exp, args.seconds)
-            print(f"{name:<12} {method:<12} {'single':<14} {rate:>12,.0f} {rate / base:>12.2f}")
+            rate, ratio = paired_rates(single_step(exp), 1, args.seconds, args.rounds)
+            print(f"{name:<12} {method:<12} {'single':<14} {rate:>12,.0f} {ratio:>12.2f}")
             for e in args.sizes:
-                base = yardstick(e, args.seconds)
-                rate = vector_rate(exp, e, args.seconds)
-                print(f"{name:<12} {method:<12} {f'vector E={e}':<14} {rate:>12,.0f} {rate / base:>12.2f}", flush=True)
-    print("yardstick: bare numpy CW step + cone + shadow test at the same E (no clustering, no info)")
+                rate, ratio = paired_rates(vector_step(exp, e), e, args.seconds, args.rounds)
+                print(f"{name:<12} {method:<12} {f'vector E={e}':<14} {rate:>12,.0f} {ratio:>12.2f}", flush=True)
+    print("yardstick: bare numpy CW step + cone + shadow test at the same E (no clustering, no info)"
+          + (f"; medians of {args.rounds} alternating rounds" if args.rounds > 1 else ""))
     if not args.points:
         return
     print(f"\ncost against the points (binary), x = steps/s at {args.points[0]} points / steps/s here")

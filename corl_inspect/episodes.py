@@ -13,6 +13,7 @@ import time
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 from corl_inspect.schema import REDUCES, MetricSpec
 
@@ -69,37 +70,62 @@ class EpisodeAccumulator:
         if "min" in g:
             np.minimum(acc[g["min"]], value[g["min"]], out=acc[g["min"]])
         if started.any():  # False on most steps
-            self.returns = np.where(started, 0.0, self.returns)
-            self.lengths = np.where(started, 0, self.lengths)
-            self.started_at = np.where(started, self._now, self.started_at)
             self._begin(started, value)
 
     def restart(self, mask: np.ndarray, info: dict[str, Any]) -> None:
         """Begin anew in the copies `mask` only, from this step's values; the other copies'
         episodes are left exactly as they are (a same-step restart, `Pipeline.restart`)."""
         self._now = time.perf_counter()
-        self.returns = np.where(mask, 0.0, self.returns)
-        self.lengths = np.where(mask, 0, self.lengths)
-        self.started_at = np.where(mask, self._now, self.started_at)
         self._begin(mask, self._stacked(info))
 
     def _begin(self, mask: np.ndarray, value: np.ndarray) -> None:
-        """The copies `mask` start their metrics: sums at 0, the others at this step's value."""
-        copies = np.flatnonzero(mask)
-        self.values[:, copies] = value[:, copies]
-        if self._summed is not None:
-            self.values[self._summed, copies] = 0.0
+        """The copies `mask` start anew: return, length 0, the start time now, sums at 0 and the
+        other metrics at this step's `value` (metrics, E); in place, one compiled pass."""
+        summed = self._summed or slice(0, 0)
+        _begin_rows(np.ascontiguousarray(mask, dtype=np.bool_), self._now, self.returns, self.lengths,
+                    self.started_at, self.values, value, summed.start, summed.stop)
 
     def finished(self, ended: np.ndarray) -> dict[str, np.ndarray]:
         """`info["episode"]` for the copies `ended`: `r`, `l`, `t` and the metrics, each (E,)
         with 0 for the other copies, then each one's `_` mask (gymnasium's vector layout)."""
-        metrics = np.where(ended, self.values, 0.0)
-        if "mean" in self._groups:  # the others' 0 stays 0
-            metrics[self._groups["mean"]] /= np.maximum(self.lengths, 1)
-        out = {"r": np.where(ended, self.returns, 0), "l": np.where(ended, self.lengths, 0),
-               WALL_TIME_KEY: np.where(ended, np.round(self._now - self.started_at, 6), 0)}
+        mean = self._groups.get("mean", slice(0, 0))
+        metrics, returns, lengths = _finished_rows(np.ascontiguousarray(ended, dtype=np.bool_), self.values,
+                                                   self.returns, self.lengths, mean.start, mean.stop)
+        wall = np.zeros(ended.shape[0])
+        copies = np.flatnonzero(ended)
+        wall[copies] = np.round(self._now - self.started_at[copies], 6)  # element-wise: numpy's rounding
+        out = {"r": returns, "l": lengths, WALL_TIME_KEY: wall}
         out |= {name: metrics[self._row[name]] for name in self.names}
         return out | {"_" + k: ended for k in out}
+
+
+@njit(cache=True, nogil=True)
+def _begin_rows(mask, now, returns, lengths, started_at, values, value, summed_start, summed_stop):  # pragma: no cover
+    """`EpisodeAccumulator._begin` in place: for each copy e in `mask`, returns[e] = 0,
+    lengths[e] = 0, started_at[e] = now, values[:, e] = value[:, e], then 0 in the summed rows
+    [summed_start, summed_stop)."""
+    for e in range(mask.shape[0]):
+        if mask[e]:
+            returns[e] = 0.0
+            lengths[e] = 0
+            started_at[e] = now
+            for m in range(values.shape[0]):
+                values[m, e] = 0.0 if summed_start <= m < summed_stop else value[m, e]
+
+
+@njit(cache=True, nogil=True)
+def _finished_rows(ended, values, returns, lengths, mean_start, mean_stop):  # pragma: no cover - compiled
+    """The ended copies' metrics (metrics, E), returns and lengths (E,), 0 for the others; the
+    mean rows [mean_start, mean_stop) divided by max(length, 1)."""
+    size = ended.shape[0]
+    metrics = np.zeros(values.shape)
+    out_returns, out_lengths = np.zeros(size), np.zeros(size, dtype=np.int64)
+    for e in range(size):
+        if ended[e]:
+            out_returns[e], out_lengths[e] = returns[e], lengths[e]
+            for m in range(values.shape[0]):
+                metrics[m, e] = values[m, e] / max(lengths[e], 1) if mean_start <= m < mean_stop else values[m, e]
+    return metrics, out_returns, out_lengths
 
 
 def episode_columns(episode: Mapping[str, Any]) -> dict[str, Any]:

@@ -18,6 +18,18 @@ def test_env_throughput_runs_both_models_and_methods_on_tiny_sizes():
     assert sum(line.split()[:1] in (["exact"], ["incremental"]) for line in lines) == 4, done.stdout  # 2 methods x 2 E
 
 
+def test_env_throughput_alternates_env_and_yardstick_in_rounds():
+    done = subprocess.run([sys.executable, "benchmarks/env_throughput.py", "--seconds", "0.02", "--sizes", "2",
+                           "--methods", "incremental", "--points", "--rounds", "3"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = [line.split() for line in done.stdout.splitlines() if line.split()[:2] in (["binary", "incremental"],
+                                                                                      ["blinn_phong", "incremental"])]
+    assert len(rows) == 4, done.stdout  # 2 models x (single, E=2)
+    assert all(float(row[-1]) > 0 for row in rows), done.stdout
+    assert "medians of 3 alternating rounds" in done.stdout
+
+
 def test_env_stages_times_every_stage_on_tiny_sizes():
     done = subprocess.run([sys.executable, "benchmarks/env_stages.py", "--model", "blinn_phong", "--sizes", "1", "3",
                            "--steps", "5"], cwd=ROOT, capture_output=True, text=True, timeout=600)

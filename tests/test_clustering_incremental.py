@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from plugins.inspection.clustering import largest_cluster_direction
-from plugins.inspection.clustering_kernel import full_set_clusters, incremental_rows
+from plugins.inspection.clustering_kernel import full_set_clusters, incremental_rows, incremental_update
 from plugins.inspection.points import deserno_points
 from tests.conftest import EXPERIMENTS
 
@@ -124,6 +124,37 @@ def test_only_the_given_rows_change():
     incremental_rows(points, inspected, np.array([False, True, False]), np.array([1]), labels0, sums0, counts0, PPC,
                      labels, sums, counts, np.empty((1, 3)))
     assert (labels[[0, 2]] == -1).all() and not counts[[0, 2]].any() and counts[1].sum() == 69
+
+
+def test_the_sensors_pass_updates_exactly_the_changed_copies_as_the_rows_kernel_does():
+    """`incremental_update` (what the sensor calls) finds the copies that started or whose count
+    changed, updates those as `incremental_rows` does, leaves the others' rows and the given
+    array as they were, and hands back the given array itself when nothing changed."""
+    points, masks, started = episodes(100, 8, 30, 3)
+    labels0, sums0, counts0 = full_set_clusters(points, PPC, 100)
+    e, n, k = 8, len(points), len(counts0)
+    state_rows = [np.full((e, n), -1), np.zeros((e, k, 3)), np.zeros((e, k), dtype=np.int64)]
+    state_update = [a.copy() for a in state_rows]
+    direction, last = np.zeros((e, 3)), np.full(e, -1.0)
+    for t in range(30):
+        inspected = ~masks[t]
+        count = inspected.sum(axis=1).astype(float)
+        changed = started[t] | (count != last)
+        expected = direction.copy()
+        rows = np.flatnonzero(changed)
+        out = np.empty((len(rows), 3))
+        incremental_rows(points, inspected, started[t], rows, labels0, sums0, counts0, PPC, *state_rows, out)
+        expected[rows] = out
+        before = direction.copy()
+        got = incremental_update(points, inspected, started[t], count, last, labels0, sums0, counts0, PPC,
+                                 *state_update, direction)
+        assert np.array_equal(got, expected) and np.array_equal(direction, before)
+        assert (got is direction) == (not changed.any())
+        assert np.array_equal(last, count)
+        for a, b in zip(state_rows, state_update):
+            assert np.array_equal(a, b)
+        direction = got
+    assert not changed.any()  # the last steps inspect nothing new: the same array comes back
 
 
 def test_the_sensor_in_the_env_exact_by_default_and_incremental_as_informative():

@@ -145,3 +145,31 @@ def test_the_first_k_seeded_starts_do_not_depend_on_the_number_of_copies(binary)
     _, few = make_env(binary, num_envs=3).reset(seed=5)
     np.testing.assert_array_equal(many["position"][:3], few["position"])
     np.testing.assert_array_equal(many["sun_angle"][:3], few["sun_angle"])
+
+
+def test_a_partial_reset_places_the_starts_in_order_and_leaves_the_rest_and_what_was_handed_out(binary):
+    """The simulator's reset of some copies: those copies take the sampled starts in copy order
+    (checked against the options path, which writes given values), delta-V and time 0; the other
+    copies and the arrays handed out before the reset are untouched; a mask of another shape or
+    type is refused by name."""
+    env = make_env(binary, num_envs=6, seed=0)
+    env.reset(seed=4)
+    env.step(np.full((6, 3), 0.5, np.float32))
+    sim = env.pipeline.simulator
+    before = {k: v.copy() for k, v in sim.state.items()}
+    handed_out = sim.state
+    mask = np.array([False, True, False, False, True, True])
+    positions = np.array([[60.0, 0, 0], [0, 70.0, 0], [0, 0, 80.0]])
+    velocities = np.array([[0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3]])
+    suns = np.array([0.5, 1.5, 2.5])
+    sim.reset(mask, np.random.default_rng(0), {"position": positions, "velocity": velocities, "sun_angle": suns})
+    after = sim.state
+    assert np.array_equal(after["position"][mask], positions) and np.array_equal(after["velocity"][mask], velocities)
+    assert np.array_equal(after["sun_angle"][mask], suns)
+    assert (after["delta_v"][mask] == 0).all() and (after["time"][mask] == 0).all()
+    for key, value in before.items():
+        assert np.array_equal(after[key][~mask], value[~mask]), key
+        assert np.array_equal(handed_out[key], value), key
+    for bad in (mask[:5], mask.astype(np.int64)):
+        with pytest.raises(ValueError, match=r"reset mask must be \(6,\) bool"):
+            sim.reset(bad, np.random.default_rng(0), None)

@@ -3,10 +3,11 @@ import numpy as np
 import pytest
 
 from plugins.inspection.geometry import closest_approach, in_view, norm_rows, norm_rows_reference, range_rate, ray_sphere_hits
-from plugins.inspection.initial_conditions import direction_from_angles
+from plugins.inspection import compiled_trig, initial_conditions, sun
+from plugins.inspection.initial_conditions import direction_from_angles, vectors_from_uniforms, vectors_from_uniforms_reference
 from plugins.inspection.illumination import binary_lit
 from plugins.inspection.points import deserno_points
-from plugins.inspection.sun import TWO_PI, sun_direction, wrap_angle, wrap_angle_reference
+from plugins.inspection.sun import TWO_PI, sun_direction, sun_direction_reference, wrap_angle, wrap_angle_reference
 
 R = 10.0
 AU = 1.496e11
@@ -168,3 +169,30 @@ def test_closest_approach_is_the_least_distance_on_the_coasting_line():
     np.testing.assert_allclose(distance, [0.0, 20 * np.sqrt(2)], atol=1e-12)
     np.testing.assert_allclose(time, [40 / 0.3, 20 / 0.3])
     np.testing.assert_array_equal(closest_approach(np.array([[40.0, 0, 0]]), np.array([[0.3, 0, 0]]), horizon)[1], [0.0])
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # numpy: cos(inf) is nan
+def test_compiled_trig_passes_equal_their_numpy_statements_to_the_bit(monkeypatch):
+    """The Sun direction and the starts' vectors: one compiled pass each where numba's cos and
+    sin are numpy's on this machine (checked once per process), numpy's statement otherwise;
+    the same bits either way, on the simulator's arguments and far outside them."""
+    rng = np.random.default_rng(11)
+    angle = np.concatenate([rng.uniform(0, TWO_PI, 5000), rng.uniform(-1e5, 1e5, 1000),
+                            [0.0, -0.0, np.pi, TWO_PI, np.nan, np.inf, 1e300]])
+    u = rng.random((3000, 2, 3))
+    u[0] = 0.0
+    low, high = np.array([50.0, 0.0]), np.array([100.0, 0.3])
+    for compiled in (True, False):
+        monkeypatch.setattr(sun, "compiled_trig_matches_numpy", lambda: compiled)
+        monkeypatch.setattr(initial_conditions, "compiled_trig_matches_numpy", lambda: compiled)
+        got = sun_direction(angle)
+        assert got.shape == (len(angle), 3) and got.dtype == np.float64
+        assert np.array_equal(got.view(np.uint64), sun_direction_reference(angle).view(np.uint64))
+        vectors = vectors_from_uniforms(u, low, high)
+        assert np.array_equal(vectors.view(np.uint64), vectors_from_uniforms_reference(u, low, high).view(np.uint64))
+    assert compiled_trig.compiled_trig_matches_numpy() in (True, False)
+    # what the compiled passes do not take goes to numpy: a list, float32, 2-D angles, other ranges
+    assert np.array_equal(sun_direction([0.5, 1.0]), sun_direction_reference([0.5, 1.0]))
+    assert sun_direction(np.float32([0.5])).dtype == np.float64
+    assert np.array_equal(sun_direction(angle[:6].reshape(2, 3)), sun_direction_reference(angle[:6].reshape(2, 3)))
+    assert np.array_equal(vectors_from_uniforms(u[:, 0], 50.0, 100.0), vectors_from_uniforms_reference(u[:, 0], 50.0, 100.0))

@@ -9,7 +9,7 @@ from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Params, Sensor, Signals
 from plugins.inspection.chief import SphericalChief
-from plugins.inspection.clustering_kernel import full_set_clusters, incremental_rows, largest_cluster_direction_compiled
+from plugins.inspection.clustering_kernel import full_set_clusters, incremental_update, largest_cluster_direction_compiled
 
 
 class ClusterParams(Params):
@@ -61,24 +61,21 @@ class UninspectedCluster(Sensor):
     def output_spaces(self) -> dict[str, spaces.Box]:
         return {"direction": spaces.Box(-1.0, 1.0, (3,), np.float64)}
 
-    def _directions(self, inspected: np.ndarray, started: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """(S, 3) directions of copies `rows`, from the camera's inspected (E, N) and `started` (E,)."""
-        p = self.params
-        if p.method == "exact":
-            return largest_cluster_direction_compiled(self._points, ~inspected[rows], p.points_per_cluster,
-                                                      p.max_iterations)
-        out = np.empty((len(rows), 3))
-        incremental_rows(self._points, np.ascontiguousarray(inspected), np.ascontiguousarray(started), rows,
-                         *self._base, p.points_per_cluster, self._labels, self._sums, self._counts, out)
-        return out
-
     def measure(self, signals: Signals, started: np.ndarray) -> dict[str, np.ndarray]:
         camera = signals[self.params.camera]
         count = camera["inspected_count"]
+        if self.params.method == "incremental":  # one compiled pass finds the changed copies and updates them
+            p = self.params
+            self._direction = incremental_update(
+                self._points, np.ascontiguousarray(camera["inspected"]), np.ascontiguousarray(started, dtype=np.bool_),
+                np.ascontiguousarray(count, dtype=np.float64), self._count, *self._base, p.points_per_cluster,
+                self._labels, self._sums, self._counts, self._direction)
+            return {"direction": self._direction}
         changed = started | (count != self._count)
         if changed.any():
             rows = np.flatnonzero(changed)
             self._direction = self._direction.copy()
-            self._direction[rows] = self._directions(camera["inspected"], started, rows)
+            self._direction[rows] = largest_cluster_direction_compiled(
+                self._points, ~camera["inspected"][rows], self.params.points_per_cluster, self.params.max_iterations)
             self._count = count.copy()
         return {"direction": self._direction}

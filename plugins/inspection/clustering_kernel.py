@@ -146,58 +146,83 @@ def incremental_rows(points, inspected, started, rows, base_labels, base_sums, b
 
     Scalar arithmetic throughout (no array temporaries); each centroid is its members' sum over
     their count, as in the exact method, recomputed when a member joins."""
-    n_points, n_clusters = points.shape[0], counts.shape[1]
-    centroids = np.empty((n_clusters, 3))
+    centroids = np.empty((counts.shape[1], 3))
     for s in range(rows.shape[0]):
-        e = rows[s]
-        label, total, count = labels[e], sums[e], counts[e]
-        if started[e]:
-            label[:] = base_labels
-            total[:, :] = base_sums
-            count[:] = base_counts
-        n = 0
-        for i in range(n_points):
-            j = label[i]
-            if not inspected[e, i]:
-                n += 1
-            elif j >= 0:
-                label[i] = -1
-                count[j] -= 1
-                for a in range(3):
-                    total[j, a] -= points[i, a]
-                if count[j] == 0:
-                    total[j, :] = 0.0  # no rounding left behind in an empty cluster
-        target = (n + points_per_cluster - 1) // points_per_cluster
-        filled = 0
+        _incremental_row(rows[s], points, inspected, started, base_labels, base_sums, base_counts, points_per_cluster,
+                         labels, sums, counts, centroids, out[s])
+
+
+@njit(cache=True, nogil=True)
+def incremental_update(points, inspected, started, count, last_count, base_labels, base_sums, base_counts,
+                       points_per_cluster, labels, sums, counts, direction):  # pragma: no cover - compiled
+    """`incremental_rows` for every copy that started or whose inspected count (E,) differs from
+    `last_count` (E,), which becomes `count` (in place). Returns the directions (E, 3): a copy of
+    `direction` with those rows updated, or `direction` itself where no copy changed."""
+    out, copied = direction, False
+    centroids = np.empty((counts.shape[1], 3))
+    for e in range(count.shape[0]):
+        if started[e] or count[e] != last_count[e]:
+            if not copied:
+                out, copied = direction.copy(), True
+            _incremental_row(e, points, inspected, started, base_labels, base_sums, base_counts, points_per_cluster,
+                             labels, sums, counts, centroids, out[e])
+            last_count[e] = count[e]
+    return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _incremental_row(e, points, inspected, started, base_labels, base_sums, base_counts, points_per_cluster,
+                     labels, sums, counts, centroids, out):  # pragma: no cover - compiled
+    """Copy e's update (`incremental_rows`), its direction into out (3,); centroids (K, 3) scratch."""
+    n_points, n_clusters = points.shape[0], counts.shape[1]
+    label, total, count = labels[e], sums[e], counts[e]
+    if started[e]:
+        label[:] = base_labels
+        total[:, :] = base_sums
+        count[:] = base_counts
+    n = 0
+    for i in range(n_points):
+        j = label[i]
+        if not inspected[e, i]:
+            n += 1
+        elif j >= 0:
+            label[i] = -1
+            count[j] -= 1
+            for a in range(3):
+                total[j, a] -= points[i, a]
+            if count[j] == 0:
+                total[j, :] = 0.0  # no rounding left behind in an empty cluster
+    target = (n + points_per_cluster - 1) // points_per_cluster
+    filled = 0
+    for j in range(n_clusters):
+        if count[j] > 0:
+            filled += 1
+    if filled > target:
         for j in range(n_clusters):
             if count[j] > 0:
-                filled += 1
-        if filled > target:
-            for j in range(n_clusters):
-                if count[j] > 0:
-                    _centroid(total, count, j, centroids)
-        while filled > target:
-            smallest = -1
-            for j in range(n_clusters):
-                if count[j] > 0 and (smallest < 0 or count[j] < count[smallest]):
-                    smallest = j
-            for i in range(n_points):
-                if label[i] == smallest:
-                    to = _nearest_other(points[i, 0], points[i, 1], points[i, 2], centroids, count, smallest)
-                    label[i] = to
-                    count[to] += 1
-                    for a in range(3):
-                        total[to, a] += points[i, a]
-                    _centroid(total, count, to, centroids)
-            count[smallest] = 0
-            total[smallest, :] = 0.0
-            filled -= 1
-        largest = -1
+                _centroid(total, count, j, centroids)
+    while filled > target:
+        smallest = -1
         for j in range(n_clusters):
-            if count[j] > 0 and (largest < 0 or count[j] > count[largest]):
-                largest = j
-        if largest < 0:
-            out[s, :] = 0.0
-        else:
-            _centroid(total, count, largest, centroids)
-            _unit(centroids[largest, 0], centroids[largest, 1], centroids[largest, 2], out[s])
+            if count[j] > 0 and (smallest < 0 or count[j] < count[smallest]):
+                smallest = j
+        for i in range(n_points):
+            if label[i] == smallest:
+                to = _nearest_other(points[i, 0], points[i, 1], points[i, 2], centroids, count, smallest)
+                label[i] = to
+                count[to] += 1
+                for a in range(3):
+                    total[to, a] += points[i, a]
+                _centroid(total, count, to, centroids)
+        count[smallest] = 0
+        total[smallest, :] = 0.0
+        filled -= 1
+    largest = -1
+    for j in range(n_clusters):
+        if count[j] > 0 and (largest < 0 or count[j] > count[largest]):
+            largest = j
+    if largest < 0:
+        out[:] = 0.0
+    else:
+        _centroid(total, count, largest, centroids)
+        _unit(centroids[largest, 0], centroids[largest, 1], centroids[largest, 2], out)

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
+
+from plugins.inspection.compiled_trig import compiled_trig_matches_numpy
 
 DRAWS_PER_COPY = 7  # radius, azimuth, elevation, speed, azimuth, elevation, Sun angle
 
@@ -18,9 +21,36 @@ def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndar
 
 def vectors_from_uniforms(u: np.ndarray, low, high) -> np.ndarray:
     """(..., 3) vectors from (..., 3) uniforms in [0, 1): magnitude ~ U[low, high] (low and high
-    broadcast against u's leading axes), azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2]."""
+    broadcast against u's leading axes), azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2].
+    One compiled pass for the starts' (count, 2, 3) float64 draws with (2,) ranges where
+    compiled cos and sin are numpy's (`compiled_trig`); `vectors_from_uniforms_reference`
+    otherwise, and in the tests."""
+    if (type(u) is np.ndarray and u.dtype == np.float64 and u.ndim == 3 and u.shape[1:] == (2, 3)
+            and np.shape(low) == (2,) and np.shape(high) == (2,) and compiled_trig_matches_numpy()):
+        out = np.empty(u.shape)
+        _vectors(u, np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64), out)
+        return out
+    return vectors_from_uniforms_reference(u, low, high)
+
+
+def vectors_from_uniforms_reference(u: np.ndarray, low, high) -> np.ndarray:
+    """`vectors_from_uniforms` in numpy."""
     magnitude = low + (high - low) * u[..., 0]
     return magnitude[..., None] * direction_from_angles(2.0 * np.pi * u[..., 1], np.pi * (u[..., 2] - 0.5))
+
+
+@njit(cache=True, nogil=True)
+def _vectors(u, low, high, out):  # pragma: no cover - compiled
+    """The reference's arithmetic, element by element (the same operations in the same order)."""
+    two_pi = 2.0 * np.pi
+    for i in range(u.shape[0]):
+        for j in range(2):
+            magnitude = low[j] + (high[j] - low[j]) * u[i, j, 0]
+            azimuth, elevation = two_pi * u[i, j, 1], np.pi * (u[i, j, 2] - 0.5)
+            ce = np.cos(elevation)
+            out[i, j, 0] = magnitude * (ce * np.cos(azimuth))
+            out[i, j, 1] = magnitude * (ce * np.sin(azimuth))
+            out[i, j, 2] = magnitude * np.sin(elevation)
 
 
 def sample_initial_conditions(rng: np.random.Generator, count: int, radius, speed, sun_angle):

@@ -136,6 +136,8 @@ class CWInspectionSimulator(Simulator):
         self._sun_direction = None
 
     def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
+        if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+            raise ValueError(f"reset mask must be ({self.num_envs},) bool, got {mask.shape} {mask.dtype}")
         count = np.count_nonzero(mask)
         init = self.params.initial
         position, velocity, sun = sample_initial_conditions(rng, count, init.radius, init.speed, init.sun_angle)
@@ -155,11 +157,25 @@ class CWInspectionSimulator(Simulator):
             if not np.isfinite(given).all():
                 raise ValueError(f"reset option {key!r} must be finite, got {value!r}")
             {"position": position, "velocity": velocity, "sun_angle": sun}[key][...] = given
-        x = self._x.copy()
-        x[np.flatnonzero(mask)] = np.concatenate([position, velocity], axis=1)  # one row write per copy
-        self._x = x
-        self._sun = self._sun.copy()
-        self._sun[mask] = wrap_angle(sun)
-        self._dv = np.where(mask, 0.0, self._dv)
-        self._time = np.where(mask, 0.0, self._time)
+        self._x, self._sun, self._dv, self._time = _placed_starts(
+            mask, position, velocity, wrap_angle(sun), self._x, self._sun, self._dv, self._time)
         self._sun_direction = None
+
+
+@njit(cache=True, nogil=True)
+def _placed_starts(mask, position, velocity, sun, x, sun_angle, delta_v, time):  # pragma: no cover - compiled
+    """New state arrays: the copies `mask` (E,) take the starts' rows (count, 3), (count, 3),
+    (count,) in order, their delta-V and time 0; the others keep theirs (the arrays handed out
+    before stay as they were)."""
+    x, sun_angle, delta_v, time = x.copy(), sun_angle.copy(), delta_v.copy(), time.copy()
+    j = 0
+    for e in range(mask.shape[0]):
+        if mask[e]:
+            for a in range(3):
+                x[e, a] = position[j, a]
+                x[e, 3 + a] = velocity[j, a]
+            sun_angle[e] = sun[j]
+            delta_v[e] = 0.0
+            time[e] = 0.0
+            j += 1
+    return x, sun_angle, delta_v, time

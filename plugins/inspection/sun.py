@@ -4,6 +4,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from plugins.inspection.compiled_trig import compiled_trig_matches_numpy
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -50,10 +52,30 @@ def _wrap(angle, out):  # pragma: no cover - compiled
 
 
 def sun_direction(angle: np.ndarray) -> np.ndarray:
-    """Unit vectors from the chief's centre to the Sun, (E,) rad -> (E, 3)."""
+    """Unit vectors from the chief's centre to the Sun, (E,) rad -> (E, 3): (cos, sin, 0) of
+    each angle; one compiled pass for a float64 row where compiled cos and sin are numpy's
+    (`compiled_trig`), `sun_direction_reference` otherwise, and in the tests."""
+    if type(angle) is not np.ndarray or angle.dtype != np.float64 or angle.ndim != 1 \
+            or not compiled_trig_matches_numpy():
+        return sun_direction_reference(angle)
+    out = np.empty((angle.shape[0], 3))
+    _sun_direction(angle, out)
+    return out
+
+
+def sun_direction_reference(angle: np.ndarray) -> np.ndarray:
+    """`sun_direction` in numpy."""
     angle = np.asarray(angle, dtype=float)
     out = np.empty((*angle.shape, 3))
     out[..., 0] = np.cos(angle)  # contiguous results, copied: numpy's vector sin and cos serve
     out[..., 1] = np.sin(angle)  # contiguous arrays only, and strided output could round otherwise
     out[..., 2] = 0.0
     return out
+
+
+@njit(cache=True, nogil=True)
+def _sun_direction(angle, out):  # pragma: no cover - compiled
+    for i in range(angle.shape[0]):
+        out[i, 0] = np.cos(angle[i])
+        out[i, 1] = np.sin(angle[i])
+        out[i, 2] = 0.0
