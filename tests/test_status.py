@@ -72,6 +72,25 @@ def test_the_live_table_redraws_in_place_on_a_terminal():
     assert plain and "\x1b[" not in "".join(plain)  # not a terminal: plain lines, at most every every_s
 
 
+def test_the_first_table_is_printed_on_a_machine_up_for_less_than_the_interval(monkeypatch):
+    """The monotonic clock counts from boot: a fresh machine (CI) reads less than `every_s` on
+    it, and the first table must still be printed, then no other before `every_s` passed."""
+    from corl_inspect.training import status as status_module
+
+    clock = iter([5.0, 6.0, 3700.0])
+    monkeypatch.setattr(status_module.time, "monotonic", lambda: next(clock))
+    plain = []
+    view = status_module.LiveView(load_experiment(SMOKE, ["training.seeds=[0]"]), [("", 0)], printer=plain.append,
+                                  every_s=3600)
+    view.result(("", 0), {"env_steps": 240})
+    drawn = len(plain)
+    assert drawn > 0
+    view.result(("", 0), {"env_steps": 480})
+    assert len(plain) == drawn  # 1 s later: not again
+    view.result(("", 0), {"env_steps": 720})
+    assert len(plain) > drawn  # an interval later: again
+
+
 def test_speed_and_eta_count_the_seeds_wall_time_not_only_its_iterations():
     """An iteration's own rate leaves out the in-training evaluation (and its confirmation) that
     follow it, so an ETA from it ran about 2x short on an experiment that evaluates every

@@ -163,7 +163,7 @@ class LiveView:
         self.tty = printer is print and self.stream.isatty()
         self.every_s, self.redraw_s = (redraw_s, redraw_s) if self.tty else (every_s, every_s)
         self._drawn = 0  # lines of the table now on the terminal
-        self._last = 0.0
+        self._last: float | None = None  # monotonic time of the last draw; the first always draws
 
     def __getstate__(self) -> dict:  # Tune pickles its callbacks with the run: not the console
         return {k: v for k, v in self.__dict__.items() if k != "stream"}
@@ -200,7 +200,7 @@ class LiveView:
 
     def refresh(self, force: bool = False) -> None:
         now = time.monotonic()
-        if not force and now - self._last < self.every_s:
+        if not force and self._last is not None and now - self._last < self.every_s:
             return
         self._last = now
         others = [e for e in self.experiments.values() if e is not self.experiment]
