@@ -181,11 +181,11 @@ def _incremental_row(e, points, inspected, started, base_labels, base_sums, base
         total[:, :] = base_sums
         count[:] = base_counts
     n = 0
-    for i in range(n_points):
+    for i in range(n_points):  # one branch, taken only by a newly inspected point: predictable
         j = label[i]
-        if not inspected[e, i]:
-            n += 1
-        elif j >= 0:
+        seen = inspected[e, i]
+        n += np.int64(not seen)
+        if seen & (j >= 0):
             label[i] = -1
             count[j] -= 1
             for a in range(3):
