@@ -40,12 +40,16 @@ def states(rng, count, radius=R):
 
 
 @pytest.mark.parametrize("blinn_phong", [False, True], ids=["binary", "blinn_phong"])
-@pytest.mark.parametrize("num_points, radius", [(99, R), (400, R), (99, 7.3)])
-def test_pair_for_pair_equal_to_the_numpy_references_on_random_states(blinn_phong, num_points, radius):
+@pytest.mark.parametrize("num_points, radius, inspected_before", [(99, R, 0.3), (400, R, 0.3), (99, 7.3, 0.3),
+                                                                (99, R, 0.97), (13, R, 0.5), (8, R, 0.5)])
+def test_pair_for_pair_equal_to_the_numpy_references_on_random_states(blinn_phong, num_points, radius,
+                                                                       inspected_before):
+    """Many candidates a copy, or a few (0.97 inspected before: the Blinn-Phong test's list of a
+    few per copy), and point counts that fill the flags' 8-byte words or not."""
     rng = np.random.default_rng(num_points + blinn_phong)
     points = deserno_points(num_points, radius)
     positions, suns = states(rng, 4000, radius)
-    inspected = rng.random((4000, len(points))) < 0.3
+    inspected = rng.random((4000, len(points))) < inspected_before
     got = compiled(points, positions, suns, inspected, blinn_phong, radius)
     want = reference(points, positions, suns, inspected, blinn_phong, radius)
     np.testing.assert_array_equal(got, want)

@@ -16,23 +16,14 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius, coeffs, shininess, too_dark,
-                  too_bright, faint_below):  # pragma: no cover - compiled
-    """`blinn_phong_usable` for point i seen from position (ax, ay, az) under the Sun direction
-    (sx, sy, sz): every distinct channel within [too_dark, too_bright]. The specular power is
-    skipped where a channel is too bright without it (the term only adds, and a rounded sum
-    never falls below a summand), and where n.h <= faint_below (`_faint_below`: the highlight
-    there is too faint to push any channel past too_bright) while every channel is at least
-    too_dark without it: usable either way."""
-    p_dot_pa = ax * px[i] + ay * py[i] + az * pz[i]
-    l_dot_n = (sx * px[i] + sy * py[i] + sz * pz[i]) / radius
-    sq = pa2 - 2.0 * p_dot_pa + radius * radius
-    dist = np.sqrt(max(sq, 1e-300))
-    n_dot_v = (p_dot_pa / radius - radius) / dist
-    l_dot_v = (sun_dot_pa - radius * l_dot_n) / dist
-    half_norm = np.sqrt(max(2.0 + 2.0 * l_dot_v, 1e-300))
-    n_dot_h = (l_dot_n + n_dot_v) / half_norm
-    diffuse_term = max(l_dot_n, 0.0)
+def _usable_light(diffuse_term, n_dot_h, coeffs, shininess, too_dark, too_bright, faint_below):  # pragma: no cover
+    """`blinn_phong_usable` from a pair's max(L.N, 0) and N.H (`inspect_pairs` computes them
+    with `blinn_phong_intensity`'s arithmetic, statement for statement): every
+    distinct channel within [too_dark, too_bright]. The specular power is skipped where a
+    channel is too bright without it (the term only adds, and a rounded sum never falls below a
+    summand), and where n.h <= faint_below (`_faint_below`: the highlight there is too faint to
+    push any channel past too_bright) while every channel is at least too_dark without it:
+    usable either way."""
     for c in range(coeffs.shape[0]):
         if min(coeffs[c, 0] + coeffs[c, 1] * diffuse_term, 1.0) > too_bright:
             return False
@@ -100,8 +91,10 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
     (ambient, diffuse, specular). Returns the inspected count per copy (E,) as float.
 
     Per copy, one branch-free pass over the points (which the compiler turns into vector
-    instructions) gives the points in the cone and lit; the binary model marks them, and the
-    Blinn-Phong test runs on those not yet inspected alone. The flags are handled as bytes (a
+    instructions) gives the points in the cone and lit; the binary model marks them. For
+    Blinn-Phong those not yet inspected (the candidates: a few per copy on most steps) are listed
+    without a branch per flag (eight flags at a time; a branch on each sparse flag mispredicts),
+    and the test then runs on the list, all copies' together. The flags are handled as bytes (a
     view of the bool rows): numba's bool arithmetic does not vectorise.
 
     The shadow test by its sign: when the points lie on the sphere to within |c| <= eps^2 / 4,
@@ -128,8 +121,15 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
         on_sphere &= abs(c[i]) <= 0.25 * eps * eps  # the points lie on the sphere: the sign test holds
     decisive = min(sun_distance, eps / (8.0 * 2.0 ** -53), 1e150)
     faint_below = _faint_below(coeffs, shininess, too_dark, too_bright) if blinn_phong else -1.0
-    seen = np.empty(n, dtype=np.uint8)
+    seen = np.zeros(8 * ((n + 7) // 8), dtype=np.uint8)  # the flags beyond n stay 0
+    words = seen.view(np.uint64)
     counts = np.empty(positions.shape[0])
+    # the Blinn-Phong candidates (seen, not yet inspected), listed as (copy, point) pairs, and
+    # the scratch list of a copy's words that hold one
+    capacity = positions.shape[0] * seen.shape[0] if blinn_phong else 0
+    candidate_copy, candidate_point = np.empty(capacity, dtype=np.int64), np.empty(capacity, dtype=np.int64)
+    held = np.empty(words.shape[0], dtype=np.int64)
+    listed = 0
     for e in range(positions.shape[0]):
         ax, ay, az = positions[e, 0], positions[e, 1], positions[e, 2]
         sx, sy, sz = sun_dirs[e, 0], sun_dirs[e, 1], sun_dirs[e, 2]
@@ -147,26 +147,54 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
                 seen[i] = _seen(i, px, py, pz, c, ax, ay, az, sx, sy, sz, r2, eps, sun_distance)
         count = 0
         if blinn_phong:
-            pending = 0  # candidates: seen and not yet inspected (most copies have none on most steps)
-            for i in range(n):
-                candidate = seen[i] & (row[i] ^ np.uint8(1))
+            pending = 0  # candidates: seen and not yet inspected (most copies have a few or none)
+            for i in range(n):  # and the count of the points inspected before
+                flag = row[i]
+                candidate = seen[i] & (flag ^ np.uint8(1))
                 seen[i] = candidate
                 pending += candidate
-            if pending:
-                pa2 = ax * ax + ay * ay + az * az
-                sun_dot_pa = sx * ax + sy * ay + sz * az
-                for i in range(n):
-                    if seen[i] and _usable_light(i, px, py, pz, ax, ay, az, pa2, sx, sy, sz, sun_dot_pa, radius,
-                                                 coeffs, shininess, too_dark, too_bright, faint_below):
-                        row[i] = 1
-            for i in range(n):
-                count += row[i]
+                count += flag
+            if pending:  # listed without a branch on each flag (a few candidates among n: branches mispredict)
+                words_held = 0
+                for w in range(words.shape[0]):
+                    held[words_held] = w
+                    words_held += words[w] != 0
+                for h in range(words_held):
+                    for i in range(8 * held[h], 8 * held[h] + 8):  # i >= n: flag 0, written, not counted
+                        candidate_copy[listed], candidate_point[listed] = e, i
+                        listed += seen[i]
         else:
             for i in range(n):
                 flag = row[i] | seen[i]
                 row[i] = flag
                 count += flag
         counts[e] = count
+    # the Blinn-Phong test of every listed candidate, all copies' together: the dot products
+    # gathered, then the rest of `blinn_phong_intensity`'s geometry in a loop the compiler
+    # vectorises (the divisions and square roots are most of the cost), then the decision
+    p_dot_pa, l_dot_sun, pa2, sun_dot_pa = np.empty(listed), np.empty(listed), np.empty(listed), np.empty(listed)
+    for k in range(listed):  # the dot products of each pair, gathered
+        e, i = candidate_copy[k], candidate_point[k]
+        ax, ay, az = positions[e, 0], positions[e, 1], positions[e, 2]
+        sx, sy, sz = sun_dirs[e, 0], sun_dirs[e, 1], sun_dirs[e, 2]
+        pa2[k] = ax * ax + ay * ay + az * az
+        sun_dot_pa[k] = sx * ax + sy * ay + sz * az
+        p_dot_pa[k] = ax * px[i] + ay * py[i] + az * pz[i]
+        l_dot_sun[k] = sx * px[i] + sy * py[i] + sz * pz[i]
+    diffuse_terms, n_dot_hs = np.empty(listed), np.empty(listed)
+    for k in range(listed):  # contiguous: the square roots and divisions as vector instructions
+        l_dot_n = l_dot_sun[k] / radius
+        sq = pa2[k] - 2.0 * p_dot_pa[k] + radius * radius
+        dist = np.sqrt(max(sq, 1e-300))
+        n_dot_v = (p_dot_pa[k] / radius - radius) / dist
+        l_dot_v = (sun_dot_pa[k] - radius * l_dot_n) / dist
+        half_norm = np.sqrt(max(2.0 + 2.0 * l_dot_v, 1e-300))
+        diffuse_terms[k] = max(l_dot_n, 0.0)
+        n_dot_hs[k] = (l_dot_n + n_dot_v) / half_norm
+    for k in range(listed):
+        if _usable_light(diffuse_terms[k], n_dot_hs[k], coeffs, shininess, too_dark, too_bright, faint_below):
+            inspected[candidate_copy[k], candidate_point[k]] = True
+            counts[candidate_copy[k]] += 1.0
     return counts
 
 
