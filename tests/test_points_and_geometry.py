@@ -173,26 +173,60 @@ def test_closest_approach_is_the_least_distance_on_the_coasting_line():
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # numpy: cos(inf) is nan
 def test_compiled_trig_passes_equal_their_numpy_statements_to_the_bit(monkeypatch):
-    """The Sun direction and the starts' vectors: one compiled pass each where numba's cos and
-    sin are numpy's on this machine (checked once per process), numpy's statement otherwise;
-    the same bits either way, on the simulator's arguments and far outside them."""
+    """The Sun direction and the starts' vectors: one compiled pass each where that pass gives
+    numpy's bits on this machine's sample (checked once per process), numpy's statement
+    otherwise; the same bits either way, on the simulator's arguments and far outside them.
+    The compiled pass itself is held to numpy only where its machine's check passed (on an
+    AVX-512 numpy it may not, and the env then never takes it)."""
     rng = np.random.default_rng(11)
     angle = np.concatenate([rng.uniform(0, TWO_PI, 5000), rng.uniform(-1e5, 1e5, 1000),
                             [0.0, -0.0, np.pi, TWO_PI, np.nan, np.inf, 1e300]])
     u = rng.random((3000, 2, 3))
     u[0] = 0.0
     low, high = np.array([50.0, 0.0]), np.array([100.0, 0.3])
-    for compiled in (True, False):
-        monkeypatch.setattr(sun, "compiled_trig_matches_numpy", lambda: compiled)
-        monkeypatch.setattr(initial_conditions, "compiled_trig_matches_numpy", lambda: compiled)
+    here = (sun.compiled_sun_direction_matches(), initial_conditions.compiled_vectors_match())
+    for sun_compiled, vectors_compiled in {here, (False, False)}:
+        monkeypatch.setattr(sun, "compiled_sun_direction_matches", lambda: sun_compiled)
+        monkeypatch.setattr(initial_conditions, "compiled_vectors_match", lambda: vectors_compiled)
         got = sun_direction(angle)
         assert got.shape == (len(angle), 3) and got.dtype == np.float64
-        assert np.array_equal(got.view(np.uint64), sun_direction_reference(angle).view(np.uint64))
-        vectors = vectors_from_uniforms(u, low, high)
-        assert np.array_equal(vectors.view(np.uint64), vectors_from_uniforms_reference(u, low, high).view(np.uint64))
-    assert compiled_trig.compiled_trig_matches_numpy() in (True, False)
-    # what the compiled passes do not take goes to numpy: a list, float32, 2-D angles, other ranges
+        assert compiled_trig.same_bits(got, sun_direction_reference(angle))
+        assert compiled_trig.same_bits(vectors_from_uniforms(u, low, high), vectors_from_uniforms_reference(u, low, high))
+    # what the compiled passes do not take goes to numpy: a list, float32, 2-D angles, other
+    # ranges, float32 ranges (whose subtraction the reference does in float32)
     assert np.array_equal(sun_direction([0.5, 1.0]), sun_direction_reference([0.5, 1.0]))
     assert sun_direction(np.float32([0.5])).dtype == np.float64
     assert np.array_equal(sun_direction(angle[:6].reshape(2, 3)), sun_direction_reference(angle[:6].reshape(2, 3)))
     assert np.array_equal(vectors_from_uniforms(u[:, 0], 50.0, 100.0), vectors_from_uniforms_reference(u[:, 0], 50.0, 100.0))
+    low32, high32 = np.float32([50.1, 0.01]), np.float32([100.3, 0.3])
+    assert compiled_trig.same_bits(vectors_from_uniforms(u, low32, high32), vectors_from_uniforms_reference(u, low32, high32))
+
+
+def test_a_compiled_trig_pass_that_differs_from_numpy_in_one_bit_is_not_taken(monkeypatch):
+    """The machine check itself: a compiled pass whose values are one unit in the last place off
+    numpy's on part of the sample (as an AVX-512 numpy's cos can be) fails its check, and the
+    env's functions then give numpy's values."""
+    real_sun, real_vectors = sun._sun_direction, initial_conditions._vectors
+
+    def sun_off(angle, out):
+        real_sun(angle, out)
+        out[::7, 0] = np.nextafter(out[::7, 0], np.inf)
+
+    def vectors_off(u, low, high, out):
+        real_vectors(u, low, high, out)
+        out[::5, 0, 1] = np.nextafter(out[::5, 0, 1], -np.inf)
+
+    checks = (sun.compiled_sun_direction_matches, initial_conditions.compiled_vectors_match)
+    monkeypatch.setattr(sun, "_sun_direction", sun_off)
+    monkeypatch.setattr(initial_conditions, "_vectors", vectors_off)
+    try:
+        for check in checks:
+            check.cache_clear()
+            assert check() is False
+        angle = np.linspace(0.0, 7.0, 1000)
+        assert compiled_trig.same_bits(sun_direction(angle), sun_direction_reference(angle))
+        u, low, high = np.random.default_rng(3).random((200, 2, 3)), np.array([50.0, 0.0]), np.array([100.0, 0.3])
+        assert compiled_trig.same_bits(vectors_from_uniforms(u, low, high), vectors_from_uniforms_reference(u, low, high))
+    finally:
+        for check in checks:
+            check.cache_clear()  # the next caller checks the real pass again

@@ -89,6 +89,13 @@ def test_the_first_table_is_printed_on_a_machine_up_for_less_than_the_interval(m
     assert len(plain) == drawn  # 1 s later: not again
     view.result(("", 0), {"env_steps": 720})
     assert len(plain) > drawn  # an interval later: again
+    # unpickled in another process (Tune's workers): that process's clock, so it draws at once
+    import pickle
+    clock = iter([3701.0, 3702.0])
+    moved = pickle.loads(pickle.dumps(view))
+    moved.print, before = plain.append, len(plain)
+    moved.result(("", 0), {"env_steps": 960})
+    assert len(plain) > before
 
 
 def test_speed_and_eta_count_the_seeds_wall_time_not_only_its_iterations():

@@ -168,8 +168,8 @@ class LiveView:
     def __getstate__(self) -> dict:  # Tune pickles its callbacks with the run: not the console
         return {k: v for k, v in self.__dict__.items() if k != "stream"}
 
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state, stream=sys.stdout)
+    def __setstate__(self, state: dict) -> None:  # the monotonic clock is this process's own: draw anew
+        self.__dict__.update(state, stream=sys.stdout, _last=None)
 
     def result(self, key: tuple[str, int], row: dict) -> None:
         status = self.rows[key]

@@ -1,28 +1,19 @@
-"""Whether compiled cos and sin give numpy's float64 values on this machine.
+"""The check that lets a compiled pass with cosines or sines stand in for its numpy statement.
 
 The compiled passes that take a cosine or a sine (the Sun direction, the starts' directions)
-call the C library's, as numba does; numpy uses the same functions on most x86 machines, but
-may use its own vector forms where the CPU has them (AVX-512), which round differently in the
-last place. `compiled_trig_matches_numpy()` compares the two once per process on a fixed sample
-of angles (every kind of argument the simulator gives: [0, 2 pi), elevations, negative and
-far angles, the edges); a pass that needs the trig uses its numpy statement where they differ,
-so results are numpy's to the bit on every machine.
+call the C library's, as numba does (or a vector library's, where numba finds one); numpy uses
+the C library's on most x86 machines, but its own vector forms where the CPU has them
+(AVX-512), which round differently in the last place. So each such pass is run once per process
+on a fixed sample of arguments (`trig_sample`: every kind the simulator gives, [0, 2 pi),
+elevations, negative and far angles, the edges) against its numpy statement; where any value
+differs in any bit, the numpy statement is used instead, so results are numpy's to the bit on
+every machine.
 """
 from __future__ import annotations
 
-import functools
-
 import numpy as np
-from numba import njit
 
 SAMPLE_SIZE = 1 << 16
-
-
-@njit(cache=True, nogil=True)
-def _cos_sin(angle, cos_out, sin_out):  # pragma: no cover - compiled
-    for i in range(angle.shape[0]):
-        cos_out[i] = np.cos(angle[i])
-        sin_out[i] = np.sin(angle[i])
 
 
 def trig_sample() -> np.ndarray:
@@ -35,11 +26,16 @@ def trig_sample() -> np.ndarray:
                            rng.uniform(-1e4, 1e4, third), edges])
 
 
-@functools.cache
-def compiled_trig_matches_numpy() -> bool:
-    """True where numba's cos and sin equal numpy's, bit for bit, on every angle of `trig_sample`."""
-    angle = trig_sample()
-    cos, sin = np.empty_like(angle), np.empty_like(angle)
-    _cos_sin(angle, cos, sin)
-    return bool(np.array_equal(cos.view(np.uint64), np.cos(angle).view(np.uint64))
-                and np.array_equal(sin.view(np.uint64), np.sin(angle).view(np.uint64)))
+def uniform_sample() -> np.ndarray:
+    """Fixed uniforms in [0, 1), (SAMPLE_SIZE // 2, 2, 3), the first row 0: the draws the starts'
+    vectors are made of (`initial_conditions`)."""
+    u = np.random.default_rng(20261223).random((SAMPLE_SIZE // 2, 2, 3))
+    u[0] = 0.0
+    return u
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """True where two float64 arrays have the same shape and every value the same bits."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype == np.float64 and bool(
+        np.array_equal(a.view(np.uint64), b.view(np.uint64)))

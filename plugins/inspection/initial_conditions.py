@@ -1,10 +1,12 @@
 """Random initial conditions: directions uniform in azimuth and elevation, as the paper states."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
-from plugins.inspection.compiled_trig import compiled_trig_matches_numpy
+from plugins.inspection.compiled_trig import same_bits, uniform_sample
 
 DRAWS_PER_COPY = 7  # radius, azimuth, elevation, speed, azimuth, elevation, Sun angle
 
@@ -22,15 +24,30 @@ def direction_from_angles(azimuth: np.ndarray, elevation: np.ndarray) -> np.ndar
 def vectors_from_uniforms(u: np.ndarray, low, high) -> np.ndarray:
     """(..., 3) vectors from (..., 3) uniforms in [0, 1): magnitude ~ U[low, high] (low and high
     broadcast against u's leading axes), azimuth ~ U[0, 2 pi), elevation ~ U[-pi/2, pi/2].
-    One compiled pass for the starts' (count, 2, 3) float64 draws with (2,) ranges where
-    compiled cos and sin are numpy's (`compiled_trig`); `vectors_from_uniforms_reference`
-    otherwise, and in the tests."""
-    if (type(u) is np.ndarray and u.dtype == np.float64 and u.ndim == 3 and u.shape[1:] == (2, 3)
-            and np.shape(low) == (2,) and np.shape(high) == (2,) and compiled_trig_matches_numpy()):
+    One compiled pass for the starts' (count, 2, 3) float64 draws with float64 (2,) ranges
+    where that pass gives numpy's bits on this machine (`compiled_vectors_match`);
+    `vectors_from_uniforms_reference` otherwise."""
+    if (_float64_array(u) and u.ndim == 3 and u.shape[1:] == (2, 3) and _float64_array(low) and low.shape == (2,)
+            and _float64_array(high) and high.shape == (2,) and compiled_vectors_match()):
         out = np.empty(u.shape)
-        _vectors(u, np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64), out)
+        _vectors(u, low, high, out)
         return out
     return vectors_from_uniforms_reference(u, low, high)
+
+
+def _float64_array(x) -> bool:
+    return type(x) is np.ndarray and x.dtype == np.float64
+
+
+@functools.cache
+def compiled_vectors_match() -> bool:
+    """Whether the compiled pass equals `vectors_from_uniforms_reference` on the fixed
+    `compiled_trig.uniform_sample` with the experiments' kind of ranges, bit for bit (checked
+    once per process)."""
+    u, low, high = uniform_sample(), np.array([50.0, 0.0]), np.array([100.0, 0.3])
+    out = np.empty(u.shape)
+    _vectors(u, low, high, out)
+    return same_bits(out, vectors_from_uniforms_reference(u, low, high))
 
 
 def vectors_from_uniforms_reference(u: np.ndarray, low, high) -> np.ndarray:

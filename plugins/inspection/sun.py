@@ -1,10 +1,12 @@
 """The Sun in Hill's frame: it stays in the x-y plane and turns at `-n` rad/s."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
-from plugins.inspection.compiled_trig import compiled_trig_matches_numpy
+from plugins.inspection.compiled_trig import same_bits, trig_sample
 
 TWO_PI = 2.0 * np.pi
 
@@ -53,14 +55,24 @@ def _wrap(angle, out):  # pragma: no cover - compiled
 
 def sun_direction(angle: np.ndarray) -> np.ndarray:
     """Unit vectors from the chief's centre to the Sun, (E,) rad -> (E, 3): (cos, sin, 0) of
-    each angle; one compiled pass for a float64 row where compiled cos and sin are numpy's
-    (`compiled_trig`), `sun_direction_reference` otherwise, and in the tests."""
+    each angle; one compiled pass for a float64 row where that pass gives numpy's bits on this
+    machine (`compiled_sun_direction_matches`), `sun_direction_reference` otherwise."""
     if type(angle) is not np.ndarray or angle.dtype != np.float64 or angle.ndim != 1 \
-            or not compiled_trig_matches_numpy():
+            or not compiled_sun_direction_matches():
         return sun_direction_reference(angle)
     out = np.empty((angle.shape[0], 3))
     _sun_direction(angle, out)
     return out
+
+
+@functools.cache
+def compiled_sun_direction_matches() -> bool:
+    """Whether the compiled pass equals `sun_direction_reference` on `compiled_trig.trig_sample`,
+    bit for bit (checked once per process)."""
+    angle = trig_sample()
+    out = np.empty((angle.shape[0], 3))
+    _sun_direction(angle, out)
+    return same_bits(out, sun_direction_reference(angle))
 
 
 def sun_direction_reference(angle: np.ndarray) -> np.ndarray:
