@@ -59,18 +59,17 @@ class EpisodeAccumulator:
         raw info quantities by name; their reward is not counted); the others add theirs."""
         self._now = time.perf_counter()
         value, acc, g = self._stacked(info), self.values, self._groups
-        self.returns = self.returns + reward
-        self.lengths = self.lengths + 1
-        if "last" in g:
-            acc[g["last"]] = value[g["last"]]
-        if self._summed is not None:
-            acc[self._summed] += value[self._summed]
+        last, summed = g.get("last", slice(0, 0)), self._summed or slice(0, 0)
+        # returns, lengths, last and summed rows, and the starts, in place in one compiled pass
+        _fold_rows(np.ascontiguousarray(started, dtype=np.bool_), self._now, np.ascontiguousarray(reward, dtype=np.float64),
+                   value, self.returns, self.lengths, self.started_at, acc, last.start, last.stop, summed.start,
+                   summed.stop)
+        # numpy's own max and min (their signed zeros and NaN as numpy has them); a start's rows
+        # already hold this step's value, which max and min leave as it is
         if "max" in g:
             np.maximum(acc[g["max"]], value[g["max"]], out=acc[g["max"]])
         if "min" in g:
             np.minimum(acc[g["min"]], value[g["min"]], out=acc[g["min"]])
-        if started.any():  # False on most steps
-            self._begin(started, value)
 
     def restart(self, mask: np.ndarray, info: dict[str, Any]) -> None:
         """Begin anew in the copies `mask` only, from this step's values; the other copies'
@@ -97,6 +96,29 @@ class EpisodeAccumulator:
         out = {"r": returns, "l": lengths, WALL_TIME_KEY: wall}
         out |= {name: metrics[self._row[name]] for name in self.names}
         return out | {"_" + k: ended for k in out}
+
+
+@njit(cache=True, nogil=True)
+def _fold_rows(started, now, reward, value, returns, lengths, started_at, values, last_start, last_stop, summed_start,
+               summed_stop):  # pragma: no cover - compiled
+    """`EpisodeAccumulator.add` but max and min, in place: a copy that starts begins anew as in
+    `_begin_rows` (return and length 0, start time `now`, summed rows 0, the others this step's
+    `value`); every other copy adds its reward and a step, takes `value` in the last rows
+    [last_start, last_stop) and adds it in the summed rows [summed_start, summed_stop)."""
+    for e in range(started.shape[0]):
+        if started[e]:
+            returns[e] = 0.0
+            lengths[e] = 0
+            started_at[e] = now
+            for m in range(values.shape[0]):
+                values[m, e] = 0.0 if summed_start <= m < summed_stop else value[m, e]
+        else:
+            returns[e] = returns[e] + reward[e]
+            lengths[e] = lengths[e] + 1
+            for m in range(last_start, last_stop):
+                values[m, e] = value[m, e]
+            for m in range(summed_start, summed_stop):
+                values[m, e] = values[m, e] + value[m, e]
 
 
 @njit(cache=True, nogil=True)
