@@ -88,11 +88,9 @@ class EpisodeAccumulator:
         """`info["episode"]` for the copies `ended`: `r`, `l`, `t` and the metrics, each (E,)
         with 0 for the other copies, then each one's `_` mask (gymnasium's vector layout)."""
         mean = self._groups.get("mean", slice(0, 0))
-        metrics, returns, lengths = _finished_rows(np.ascontiguousarray(ended, dtype=np.bool_), self.values,
-                                                   self.returns, self.lengths, mean.start, mean.stop)
-        wall = np.zeros(ended.shape[0])
-        copies = np.flatnonzero(ended)
-        wall[copies] = np.round(self._now - self.started_at[copies], 6)  # element-wise: numpy's rounding
+        metrics, returns, lengths, wall = _finished_rows(np.ascontiguousarray(ended, dtype=np.bool_), self.values,
+                                                         self.returns, self.lengths, mean.start, mean.stop, self._now,
+                                                         self.started_at)
         out = {"r": returns, "l": lengths, WALL_TIME_KEY: wall}
         out |= {name: metrics[self._row[name]] for name in self.names}
         return out | {"_" + k: ended for k in out}
@@ -136,18 +134,21 @@ def _begin_rows(mask, now, returns, lengths, started_at, values, value, summed_s
 
 
 @njit(cache=True, nogil=True)
-def _finished_rows(ended, values, returns, lengths, mean_start, mean_stop):  # pragma: no cover - compiled
-    """The ended copies' metrics (metrics, E), returns and lengths (E,), 0 for the others; the
-    mean rows [mean_start, mean_stop) divided by max(length, 1)."""
+def _finished_rows(ended, values, returns, lengths, mean_start, mean_stop, now, started_at):  # pragma: no cover
+    """The ended copies' metrics (metrics, E), returns, lengths and wall times since
+    `started_at` (E,), 0 for the others; the mean rows [mean_start, mean_stop) divided by
+    max(length, 1); the wall time rounded to 1e-6 s as numpy's round(x, 6) does (x * 1e6, rint,
+    / 1e6)."""
     size = ended.shape[0]
     metrics = np.zeros(values.shape)
-    out_returns, out_lengths = np.zeros(size), np.zeros(size, dtype=np.int64)
+    out_returns, out_lengths, wall = np.zeros(size), np.zeros(size, dtype=np.int64), np.zeros(size)
     for e in range(size):
         if ended[e]:
             out_returns[e], out_lengths[e] = returns[e], lengths[e]
+            wall[e] = np.rint((now - started_at[e]) * 1e6) / 1e6
             for m in range(values.shape[0]):
                 metrics[m, e] = values[m, e] / max(lengths[e], 1) if mean_start <= m < mean_stop else values[m, e]
-    return metrics, out_returns, out_lengths
+    return metrics, out_returns, out_lengths, wall
 
 
 def episode_columns(episode: Mapping[str, Any]) -> dict[str, Any]:

@@ -87,3 +87,19 @@ def test_no_metrics_still_counts_return_and_length():
     acc.add(np.zeros(3, dtype=bool), np.array([1.0, 2.0, 3.0]), {})
     episode = acc.finished(np.array([True, False, True]))
     assert episode["r"].tolist() == [1.0, 0.0, 3.0] and episode["l"].tolist() == [1, 0, 1]
+
+
+def test_the_wall_time_is_numpys_round_to_a_microsecond_and_zero_for_the_others():
+    """`t`: numpy's round(now - start, 6) for the copies that ended (ties at half a microsecond,
+    long and short episodes), 0 for the rest."""
+    rng = np.random.default_rng(5)
+    size = 4000
+    acc = EpisodeAccumulator(size, {"count": MetricSpec(info="count", reduce="last")})
+    elapsed = np.concatenate([rng.uniform(0, 5, size - 6), [0.0, 2.5e-6, 3.5e-6, 1.0000005, 86400.123456789, 1e-9]])
+    acc._now = 1.7e9 + 0.25
+    acc.started_at = acc._now - elapsed
+    ended = rng.random(size) < 0.7
+    ended[-6:] = True
+    wall = acc.finished(ended)[WALL_TIME_KEY]
+    want = np.where(ended, np.round(acc._now - acc.started_at, 6), 0.0)
+    assert np.array_equal(wall.view(np.uint64), want.view(np.uint64))
