@@ -21,6 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 from pydantic import ValidationError
 
+from corl_inspect.action_rows import zeroed_where_started
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
@@ -125,10 +126,8 @@ class Pipeline:
 
     def step(self, actions: np.ndarray, rng: np.random.Generator):
         """Advance every copy one step; copies whose episode ended last step restart instead."""
-        actions = self._checked(actions)
         started = self.needs_reset
-        if started.any():
-            actions = np.where(started[:, None], 0.0, actions)
+        actions = self._checked(actions, started)  # a restarting copy's action is ignored: zeros
         signals = self._act(actions)
         controls = self._filter(signals)
         if self.teacher is not None:
@@ -148,18 +147,21 @@ class Pipeline:
         return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code)
 
     # --- the stages, in running order --------------------------------------------------------
-    def _checked(self, actions: np.ndarray) -> np.ndarray:
+    def _checked(self, actions: np.ndarray, started: np.ndarray) -> np.ndarray:
+        """The actions as a new (E, A) float64 array, zeros in the copies `started`; refused by
+        name where the shape is not (E, A) or any value (a started copy's too) is not finite."""
         actions = np.asarray(actions, dtype=np.float64)
         expected = (self.num_envs, self.action_space.shape[0])
         if actions.shape != expected:  # never reshaped: a fitting size in another shape mixes up copies
             raise ValueError(f"actions must have shape {expected} (copies, action size), got {actions.shape}")
-        if not np.isfinite(actions).all():
+        zeroed, finite = zeroed_where_started(actions, started)
+        if not finite:
             bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
             raise ValueError(
                 f"action contains NaN or inf in copies {bad[:8].tolist()} (first: {actions[bad[0]].tolist()}); "
                 f"actions must be finite numbers, nominally in [{self.action_space.low[0]}, {self.action_space.high[0]}]"
             )
-        return actions
+        return zeroed
 
     def _act(self, actions: np.ndarray) -> Signals:
         """Each actuator's slice of the actions -> its controls, as that actuator's signals."""
