@@ -99,17 +99,13 @@ class EpisodeAccumulator:
 @njit(cache=True, nogil=True)
 def _fold_rows(started, now, reward, value, returns, lengths, started_at, values, last_start, last_stop, summed_start,
                summed_stop):  # pragma: no cover - compiled
-    """`EpisodeAccumulator.add` but max and min, in place: a copy that starts begins anew as in
-    `_begin_rows` (return and length 0, start time `now`, summed rows 0, the others this step's
+    """`EpisodeAccumulator.add` but max and min, in place: a copy that starts begins anew
+    (`_begin_copy`: return and length 0, start time `now`, summed rows 0, the others this step's
     `value`); every other copy adds its reward and a step, takes `value` in the last rows
     [last_start, last_stop) and adds it in the summed rows [summed_start, summed_stop)."""
     for e in range(started.shape[0]):
         if started[e]:
-            returns[e] = 0.0
-            lengths[e] = 0
-            started_at[e] = now
-            for m in range(values.shape[0]):
-                values[m, e] = 0.0 if summed_start <= m < summed_stop else value[m, e]
+            _begin_copy(e, now, returns, lengths, started_at, values, value, summed_start, summed_stop)
         else:
             returns[e] = returns[e] + reward[e]
             lengths[e] = lengths[e] + 1
@@ -121,16 +117,21 @@ def _fold_rows(started, now, reward, value, returns, lengths, started_at, values
 
 @njit(cache=True, nogil=True)
 def _begin_rows(mask, now, returns, lengths, started_at, values, value, summed_start, summed_stop):  # pragma: no cover
-    """`EpisodeAccumulator._begin` in place: for each copy e in `mask`, returns[e] = 0,
-    lengths[e] = 0, started_at[e] = now, values[:, e] = value[:, e], then 0 in the summed rows
-    [summed_start, summed_stop)."""
+    """`EpisodeAccumulator._begin` in place: `_begin_copy` for each copy e in `mask`."""
     for e in range(mask.shape[0]):
         if mask[e]:
-            returns[e] = 0.0
-            lengths[e] = 0
-            started_at[e] = now
-            for m in range(values.shape[0]):
-                values[m, e] = 0.0 if summed_start <= m < summed_stop else value[m, e]
+            _begin_copy(e, now, returns, lengths, started_at, values, value, summed_start, summed_stop)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _begin_copy(e, now, returns, lengths, started_at, values, value, summed_start, summed_stop):  # pragma: no cover
+    """Copy e begins anew: returns[e] = 0, lengths[e] = 0, started_at[e] = now, values[:, e] =
+    value[:, e], then 0 in the summed rows [summed_start, summed_stop)."""
+    returns[e] = 0.0
+    lengths[e] = 0
+    started_at[e] = now
+    for m in range(values.shape[0]):
+        values[m, e] = 0.0 if summed_start <= m < summed_stop else value[m, e]
 
 
 @njit(cache=True, nogil=True)
