@@ -20,9 +20,16 @@ def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
+def float64_array(a, shape: tuple) -> bool:
+    """Whether `a` is a float64 array of `shape` (its first size None: any number of rows), what
+    a compiled pass takes (other arguments go to its numpy statement)."""
+    return (type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == len(shape) and a.shape[1:] == shape[1:]
+            and (shape[0] is None or a.shape[0] == shape[0]))
+
+
 def float64_rows(a) -> bool:
-    """Whether `a` is an (E, 3) float64 array, what the compiled row passes take (others go to
-    their numpy statements)."""
+    """`float64_array(a, (None, 3))`, what the compiled row passes take, spelt out: it runs a few
+    times in every step, and the call and the general shape test would double its cost."""
     return type(a) is np.ndarray and a.dtype == np.float64 and a.ndim == 2 and a.shape[1] == 3
 
 

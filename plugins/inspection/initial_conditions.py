@@ -7,6 +7,7 @@ import numpy as np
 from numba import njit
 
 from plugins.inspection.compiled_trig import same_bits, uniform_sample
+from plugins.inspection.geometry import float64_array
 
 DRAWS_PER_COPY = 7  # radius, azimuth, elevation, speed, azimuth, elevation, Sun angle
 
@@ -27,16 +28,12 @@ def vectors_from_uniforms(u: np.ndarray, low, high) -> np.ndarray:
     One compiled pass for the starts' (count, 2, 3) float64 draws with float64 (2,) ranges
     where that pass gives numpy's bits on this machine (`compiled_vectors_match`);
     `vectors_from_uniforms_reference` otherwise."""
-    if (_float64_array(u) and u.ndim == 3 and u.shape[1:] == (2, 3) and _float64_array(low) and low.shape == (2,)
-            and _float64_array(high) and high.shape == (2,) and compiled_vectors_match()):
+    if (float64_array(u, (None, 2, 3)) and float64_array(low, (2,)) and float64_array(high, (2,))
+            and compiled_vectors_match()):
         out = np.empty(u.shape)
         _vectors(u, low, high, out)
         return out
     return vectors_from_uniforms_reference(u, low, high)
-
-
-def _float64_array(x) -> bool:
-    return type(x) is np.ndarray and x.dtype == np.float64
 
 
 @functools.cache

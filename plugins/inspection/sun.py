@@ -7,6 +7,7 @@ import numpy as np
 from numba import njit
 
 from plugins.inspection.compiled_trig import same_bits, trig_sample
+from plugins.inspection.geometry import float64_array
 
 TWO_PI = 2.0 * np.pi
 
@@ -57,8 +58,7 @@ def sun_direction(angle: np.ndarray) -> np.ndarray:
     """Unit vectors from the chief's centre to the Sun, (E,) rad -> (E, 3): (cos, sin, 0) of
     each angle; one compiled pass for a float64 row where that pass gives numpy's bits on this
     machine (`compiled_sun_direction_matches`), `sun_direction_reference` otherwise."""
-    if type(angle) is not np.ndarray or angle.dtype != np.float64 or angle.ndim != 1 \
-            or not compiled_sun_direction_matches():
+    if not float64_array(angle, (None,)) or not compiled_sun_direction_matches():
         return sun_direction_reference(angle)
     out = np.empty((angle.shape[0], 3))
     _sun_direction(angle, out)
