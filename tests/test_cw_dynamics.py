@@ -68,3 +68,33 @@ def test_compiled_delta_v_equals_its_numpy_statement_to_the_bit():
                   np.array([[-0.0, 0.0, -0.0], [1.0, -1.0, 0.5]]), forces[:0, :3]):
         for mass, step in ((12.0, 10.0), (0.3, 0.1)):
             assert delta_v_rows(force, mass, step).tobytes() == delta_v_rows_reference(force, mass, step).tobytes()
+
+
+def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_its_state():
+    """`state_halves`: the (E, 3) halves of the (E, 6) states bit for bit, each C-contiguous, a
+    new pair for every state (an array handed out before keeps its values after a step), and a
+    simulator pickled before the halves existed still reads its state."""
+    import pickle
+
+    import corl_inspect
+    from plugins.inspection.simulator import state_halves
+
+    rng = np.random.default_rng(6)
+    for rows in (0, 1, 3, 1024):
+        x = random_states(rng, rows) * rng.choice([1.0, -0.0, 1e-300], (rows, 6))
+        position, velocity = state_halves(x)
+        assert position.flags.c_contiguous and velocity.flags.c_contiguous
+        assert position.tobytes() == x[:, :3].copy().tobytes() and velocity.tobytes() == x[:, 3:].copy().tobytes()
+    env = corl_inspect.make_env("experiments/inspection_binary.yaml", num_envs=4, seed=0)
+    env.reset(seed=0)
+    sim = env.pipeline.simulator
+    before = sim.state
+    kept = before["position"].copy()
+    env.step(np.ones((4, 3)))
+    after = sim.state
+    assert before["position"].tobytes() == kept.tobytes() and after["position"] is not before["position"]
+    np.testing.assert_array_equal(after["velocity"], sim._x[:, 3:])
+    old = pickle.loads(pickle.dumps(sim))
+    del old._position, old._velocity  # as pickled by a version without them
+    old = pickle.loads(pickle.dumps(old))
+    assert old.state["position"].tobytes() == after["position"].tobytes()

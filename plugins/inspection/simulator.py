@@ -70,6 +70,26 @@ def _delta_v_rows(force, mass, step_size, out):  # pragma: no cover - compiled
         out[i] = (abs(force[i, 0]) + abs(force[i, 1]) + abs(force[i, 2])) / mass * step_size
 
 
+def state_halves(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The position and velocity (E, 3) of states x (E, 6), each C-contiguous: the views of a
+    single copy's row (already contiguous), else new arrays in one compiled pass. Readers then
+    loop over 3 E contiguous values, where numpy runs a row of 3 at a time through the halves'
+    views (E = 1024: a scaled observation costs 10 us through a view, 2 us contiguous)."""
+    if x.shape[0] == 1:
+        return x[:, :3], x[:, 3:]
+    position, velocity = np.empty((x.shape[0], 3)), np.empty((x.shape[0], 3))
+    _split_halves(x, position, velocity)
+    return position, velocity
+
+
+@njit(cache=True, nogil=True)
+def _split_halves(x, position, velocity):  # pragma: no cover - compiled
+    for e in range(x.shape[0]):
+        for a in range(3):
+            position[e, a] = x[e, a]
+            velocity[e, a] = x[e, 3 + a]
+
+
 class CWInspectionSimulator(Simulator):
     """Deputy state `[x, y, z, vx, vy, vz]` (m, m/s) in Hill's frame, Sun angle (rad) with
     `th_dot = -n`, and the chief's inspection points (m). Exact zero-order-hold steps:
@@ -97,7 +117,8 @@ class CWInspectionSimulator(Simulator):
         self._sun = np.zeros(e)
         self._dv = np.zeros(e)
         self._time = np.zeros(e)
-        self._sun_direction: np.ndarray | None = None
+        self._sun_direction: np.ndarray | None = None  # with position and velocity, made when first read
+        self._position, self._velocity = state_halves(self._x)
 
     def state_spaces(self) -> dict[str, spaces.Box]:
         inf, vec = np.inf, (3,)
@@ -117,14 +138,19 @@ class CWInspectionSimulator(Simulator):
     def state(self) -> dict[str, np.ndarray]:
         if self._sun_direction is None:  # computed once per step or reset; every step makes new arrays
             self._sun_direction = sun_direction(self._sun)
+            self._position, self._velocity = state_halves(self._x)
         return {
-            "position": self._x[:, :3],
-            "velocity": self._x[:, 3:],
+            "position": self._position,
+            "velocity": self._velocity,
             "sun_angle": self._sun,
             "sun_direction": self._sun_direction,
             "delta_v": self._dv,
             "time": self._time,
         }
+
+    def __setstate__(self, state: dict) -> None:  # a simulator pickled before the halves existed
+        self.__dict__.update(state)
+        self._sun_direction = None  # the derived arrays are made anew from the state when first read
 
     def step(self, controls: dict[str, np.ndarray]) -> None:
         force = controls["force"]
