@@ -103,16 +103,21 @@ def _fold_rows(started, now, reward, value, returns, lengths, started_at, values
     (`_begin_copy`: return and length 0, start time `now`, summed rows 0, the others this step's
     `value`); every other copy adds its reward and a step, takes `value` in the last rows
     [last_start, last_stop) and adds it in the summed rows [summed_start, summed_stop)."""
-    for e in range(started.shape[0]):
+    size = started.shape[0]
+    for e in range(size):
         if started[e]:
             _begin_copy(e, now, returns, lengths, started_at, values, value, summed_start, summed_stop)
         else:
             returns[e] = returns[e] + reward[e]
             lengths[e] = lengths[e] + 1
-            for m in range(last_start, last_stop):
-                values[m, e] = value[m, e]
-            for m in range(summed_start, summed_stop):
-                values[m, e] = values[m, e] + value[m, e]
+    # the metric rows one at a time, along the copies (contiguous: vector instructions); a copy
+    # that started already holds what `_begin_copy` gave it, which these statements give again
+    for m in range(last_start, last_stop):
+        for e in range(size):
+            values[m, e] = value[m, e]
+    for m in range(summed_start, summed_stop):
+        for e in range(size):
+            values[m, e] = 0.0 if started[e] else values[m, e] + value[m, e]
 
 
 @njit(cache=True, nogil=True)
