@@ -75,7 +75,7 @@ class Pipeline:
         self._observation_slices = slices
         self.observation_space = concat_boxes(slices)
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
-        self._observation_starts = np.concatenate([[0], self._observation_edges[:-1]]).astype(int)
+        self._observation_shapes = [(num_envs, int(s.shape[0])) for s in slices]  # each part's (E, width)
         self.action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
@@ -278,12 +278,11 @@ class Pipeline:
         if self.checks.pending:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
-        for o, part, start, end in zip(self.observations, parts, self._observation_starts, self._observation_edges):
-            if np.shape(part) != (self.num_envs, end - start):  # never broadcast into every copy
-                width = int(end - start)
+        for o, part, shape in zip(self.observations, parts, self._observation_shapes):
+            if (part.shape if type(part) is np.ndarray else np.shape(part)) != shape:  # never broadcast into every copy
                 raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "
-                                        f"{np.shape(part)}; it declares ({width},) per copy, so "
-                                        f"{(self.num_envs, width)} for {self.num_envs} copies")
+                                        f"{np.shape(part)}; it declares ({shape[1]},) per copy, so "
+                                        f"{shape} for {self.num_envs} copies")
         # one float32 array, each part cast as astype would (round to nearest), in one call
         obs = np.concatenate(parts, axis=1, dtype=np.float32, casting="unsafe")  # one part at least (schema)
         if not np.isfinite(obs).all():
@@ -310,7 +309,7 @@ class Pipeline:
                 info[name], info[self._mask_keys[name]] = value, mask
             info[REWARD_TERMS] = terms | self._term_masks
             info["_" + REWARD_TERMS] = mask
-        info["outcome"], info["_outcome"] = self._outcome_names[code], mask
+        info["outcome"], info["_outcome"] = self._outcome_names.take(code), mask
         info["episode_step"], info["_episode_step"] = self.steps.copy(), mask
         if self.teacher is not None:
             info[TEACHER_TARGET], info["_" + TEACHER_TARGET] = self.teacher.target, mask
