@@ -124,9 +124,9 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
     seen = np.zeros(8 * ((n + 7) // 8), dtype=np.uint8)  # the flags beyond n stay 0
     words = seen.view(np.uint64)
     counts = np.empty(positions.shape[0])
-    # the Blinn-Phong candidates (seen, not yet inspected), listed as (copy, point) pairs, and
-    # the scratch list of a copy's words that hold one
-    capacity = positions.shape[0] * seen.shape[0] if blinn_phong else 0
+    # the Blinn-Phong candidates (seen, not yet inspected), listed as (copy, point) pairs, grown
+    # as needed (a few per copy on most steps), and the scratch list of a copy's words that hold one
+    capacity = max(positions.shape[0], seen.shape[0]) if blinn_phong else 0
     candidate_copy, candidate_point = np.empty(capacity, dtype=np.int64), np.empty(capacity, dtype=np.int64)
     held = np.empty(words.shape[0], dtype=np.int64)
     listed = 0
@@ -159,6 +159,10 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
                 for w in range(words.shape[0]):
                     held[words_held] = w
                     words_held += words[w] != 0
+                if listed + 8 * words_held > capacity:  # each held word writes 8 entries
+                    capacity = max(2 * capacity, listed + 8 * words_held)
+                    candidate_copy = _grown(candidate_copy, listed, capacity)
+                    candidate_point = _grown(candidate_point, listed, capacity)
                 for h in range(words_held):
                     for i in range(8 * held[h], 8 * held[h] + 8):  # i >= n: flag 0, written, not counted
                         candidate_copy[listed], candidate_point[listed] = e, i
@@ -196,6 +200,14 @@ def inspect_pairs(points, positions, sun_dirs, radius, sun_distance, inspected, 
             inspected[candidate_copy[k], candidate_point[k]] = True
             counts[candidate_copy[k]] += 1.0
     return counts
+
+
+@njit(cache=True, nogil=True)
+def _grown(a, used, capacity):  # pragma: no cover - compiled
+    """A new array of `capacity` holding a's first `used` entries."""
+    out = np.empty(capacity, dtype=a.dtype)
+    out[:used] = a[:used]
+    return out
 
 
 @njit(cache=True, nogil=True)
