@@ -8,9 +8,11 @@ description: tuned_binary_rta_penalty, each seed stopped at the first in-trainin
 extends: tuned_binary_rta_penalty.yaml
 
 training:
-  # a bar met on the 10 evaluation episodes is confirmed on 100 more from other starts (seed
-  # 1001) before the seed stops, so that a lucky 10 does not end it
-  evaluation: {confirm_episodes: 100}
+  # the bar is tested on 50 evaluation episodes (the same 50 starts each time, seed 1000), not
+  # 10: a fixed 10 can be hard for one policy (Blinn-Phong seed 9's ten gave 14.1 m/s after 2 M
+  # steps where 100 gave 11.7) or easy for another; a bar met is confirmed on 100 more from other
+  # starts (seed 1001) before the seed stops, so that a lucky 50 does not end it
+  evaluation: {episodes: 50, confirm_episodes: 100}
   stop_when:
     inspected_fraction: {at_least: 0.998}
     delta_v: {at_most: 14.46}        # m/s
