@@ -9,8 +9,8 @@ extends: tuned_blinn_phong_rta_penalty.yaml
 
 training:
   # the bar is tested on 50 evaluation episodes (the same 50 starts each time, seed 1000), not
-  # 10: a fixed 10 can be hard for one policy (Blinn-Phong seed 9's ten gave 14.1 m/s after 2 M
-  # steps where 100 gave 11.7) or easy for another; a bar met is confirmed on 100 more from other
+  # 10: a fixed 10 can be hard for one policy (Blinn-Phong seed 9's ten: a mean of 14.2 m/s after
+  # 2 M steps, where its first 50 gave 12.2 and 100 an IQM of 11.7) or easy for another; a bar met is confirmed on 100 more from other
   # starts (seed 1001) before the seed stops, so that a lucky 50 does not end it
   evaluation: {episodes: 50, confirm_episodes: 100}
   stop_when:

@@ -78,6 +78,7 @@ def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_i
 
     import corl_inspect
     from plugins.inspection.simulator import state_halves
+    from tests.conftest import BINARY
 
     rng = np.random.default_rng(6)
     for rows in (0, 1, 3, 1024):
@@ -85,7 +86,7 @@ def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_i
         position, velocity = state_halves(x)
         assert position.flags.c_contiguous and velocity.flags.c_contiguous
         assert position.tobytes() == x[:, :3].copy().tobytes() and velocity.tobytes() == x[:, 3:].copy().tobytes()
-    env = corl_inspect.make_env("experiments/inspection_binary.yaml", num_envs=4, seed=0)
+    env = corl_inspect.make_env(BINARY, num_envs=4, seed=0)
     env.reset(seed=0)
     sim = env.pipeline.simulator
     before = sim.state
