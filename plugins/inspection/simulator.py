@@ -117,8 +117,10 @@ class CWInspectionSimulator(Simulator):
         self._sun = np.zeros(e)
         self._dv = np.zeros(e)
         self._time = np.zeros(e)
-        self._sun_direction: np.ndarray | None = None  # with position and velocity, made when first read
-        self._position, self._velocity = state_halves(self._x)
+        # made from the state when first read after each step or reset (None: not yet)
+        self._sun_direction: np.ndarray | None = None
+        self._position: np.ndarray | None = None
+        self._velocity: np.ndarray | None = None
 
     def state_spaces(self) -> dict[str, spaces.Box]:
         inf, vec = np.inf, (3,)
