@@ -72,10 +72,7 @@ def test_compiled_delta_v_equals_its_numpy_statement_to_the_bit():
 
 def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_its_state():
     """`state_halves`: the (E, 3) halves of the (E, 6) states bit for bit, each C-contiguous, a
-    new pair for every state (an array handed out before keeps its values after a step), and a
-    simulator pickled before the halves existed still reads its state."""
-    import pickle
-
+    new pair for every state (an array handed out before keeps its values after a step)."""
     import corl_inspect
     from plugins.inspection.simulator import state_halves
     from tests.conftest import BINARY
@@ -95,7 +92,3 @@ def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_i
     after = sim.state
     assert before["position"].tobytes() == kept.tobytes() and after["position"] is not before["position"]
     np.testing.assert_array_equal(after["velocity"], sim._x[:, 3:])
-    old = pickle.loads(pickle.dumps(sim))
-    del old._position, old._velocity  # as pickled by a version without them
-    old = pickle.loads(pickle.dumps(old))
-    assert old.state["position"].tobytes() == after["position"].tobytes()

@@ -150,10 +150,6 @@ class CWInspectionSimulator(Simulator):
             "time": self._time,
         }
 
-    def __setstate__(self, state: dict) -> None:  # a simulator pickled before the halves existed
-        self.__dict__.update(state)
-        self._sun_direction = None  # the derived arrays are made anew from the state when first read
-
     def step(self, controls: dict[str, np.ndarray]) -> None:
         force = controls["force"]
         p = self.params
