@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from corl_inspect.action_rows import zeroed_where_started
+from corl_inspect.end_rows import outcome_rows, summed_terms
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
@@ -85,6 +86,8 @@ class Pipeline:
         self._mask_keys = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
         self._term_masks = {"_" + r.key: self._all for r in self.rewards}
         self._term_info = {r.key: reward_term_info(r.key) for r in self.rewards}
+        self._done_keys = [d.key for d in self.dones]
+        self._reward_keys = [r.key for r in self.rewards]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
@@ -122,7 +125,7 @@ class Pipeline:
         terms = {r.key: np.zeros(self.num_envs) for r in self.rewards}
         obs = self._observation(signals)
         return obs, self._info(signals, mask, np.zeros(self.num_envs), terms, np.zeros(self.num_envs, np.int64),
-                               restart=True)
+                               any_ended=False, restart=True)
 
     def step(self, actions: np.ndarray, rng: np.random.Generator):
         """Advance every copy one step; copies whose episode ended last step restart instead."""
@@ -141,10 +144,10 @@ class Pipeline:
         running = ~started
         self._measure(signals, started)
         flags = self._end_flags(signals, running)
-        terms, reward = self._rewards(signals, flags, running)
-        code, terminated, truncated = self._outcomes(flags)
+        terms, reward = self._rewards(signals, signals["dones"], running)
+        code, terminated, truncated, any_ended = self._outcomes(flags)
         obs = self._observation(signals)
-        return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code)
+        return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code, any_ended)
 
     # --- the stages, in running order --------------------------------------------------------
     def _checked(self, actions: np.ndarray, started: np.ndarray) -> np.ndarray:
@@ -227,46 +230,53 @@ class Pipeline:
                                    self.signal_spaces[sensor.key])
         self.last_signals = signals
 
-    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
-        """Each done's (E,) flag (never for a copy that starts now), also as `signals["dones"]`."""
-        flags = {}
-        for d in self.dones:
+    def _end_flags(self, signals: Signals, running: np.ndarray) -> np.ndarray:
+        """Each done's (E,) flag (never for a copy that starts now), as rows of a (D, E) bool
+        array in the experiment's order, also by key as `signals["dones"]`."""
+        flags = np.empty((len(self.dones), self.num_envs), dtype=bool)
+        for row, d in zip(flags, self.dones):
             try:
                 flag = d.plugin.check(signals)
             except ParameterError as exc:
                 raise self._parameter_error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            flags[d.key] = np.asarray(flag, dtype=bool) & running  # never integers used as indices
-        signals["dones"] = flags
+            np.logical_and(flag, running, out=row)  # as bool: never integers used as indices
+        signals["dones"] = dict(zip(self._done_keys, flags))
         return flags
 
     def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
         """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
-        terms = {}
-        for r in self.rewards:
+        table = np.empty((len(self.rewards), self.num_envs))  # float64 terms, one a row, summed compiled
+        computed, plain = [], True
+        for row, r in enumerate(self.rewards):
             try:
                 term = r.plugin.compute(signals, flags)
             except ParameterError as exc:
                 raise self._parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
-            terms[r.key] = np.where(running, term, 0.0)
-        reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
-        if not np.isfinite(reward).all():
+            if type(term) is np.ndarray and term.dtype == np.float64:
+                table[row] = term
+            else:
+                plain = False  # another dtype keeps its own in np.where and in the sum
+            computed.append(term)
+        if plain:
+            reward, finite = summed_terms(table, running)
+            terms = dict(zip(self._reward_keys, table))
+        else:
+            terms = {key: np.where(running, term, 0.0) for key, term in zip(self._reward_keys, computed)}
+            reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
+            finite = bool(np.isfinite(reward).all())
+        if not finite:
             self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
         return terms, reward
 
-    def _outcomes(self, flags: dict[str, np.ndarray]):
+    def _outcomes(self, flags: np.ndarray):
         """(E,) outcome codes (0: running, i: the i-th done, the first listed that fired wins),
-        and the terminated and truncated flags."""
-        code = np.zeros(self.num_envs, dtype=np.int64)
-        for i in range(len(self.dones) - 1, -1, -1):
-            code[flags[self.dones[i].key]] = i + 1
-        ended = code > 0
-        truncated = ended & self._truncates[code]
-        self.needs_reset = ended
-        return code, ended & ~truncated, truncated
+        the terminated and truncated flags, and whether any copy ended."""
+        code, self.needs_reset, terminated, truncated, ended = outcome_rows(flags, self._truncates)
+        return code, terminated, truncated, ended
 
     def _observation(self, signals: Signals) -> np.ndarray:
         parts = []
@@ -297,12 +307,13 @@ class Pipeline:
                                 f"float32) in copies {copies[:8].tolist()}: the slice computed a non-finite value")
 
     def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
-              code: np.ndarray, restart: bool = False) -> dict[str, Any]:
+              code: np.ndarray, any_ended: bool = True, restart: bool = False) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
         step an episode ends (only then), `episode` (masked to the copies that ended) holds gymnasium's
-        `r`, `l`, `t` and the experiment's metrics (`episodes`)."""
+        `r`, `l`, `t` and the experiment's metrics (`episodes`). `any_ended` False: no copy's
+        episode ended (code 0 everywhere), as the outcome pass found."""
         raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
-        mask, ended = self._all, code > 0
+        mask = self._all
         info: dict[str, Any] = {}
         if self.info_level == "full":
             for name, value in raw.items():
@@ -319,8 +330,10 @@ class Pipeline:
             self.episodes.restart(started, raw_terms)
         else:
             self.episodes.add(started, reward, raw_terms)
-        if ended.any():  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
-            info["episode"], info["_episode"] = self.episodes.finished(ended), ended
+        if any_ended:  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
+            ended = code > 0
+            if ended.any():
+                info["episode"], info["_episode"] = self.episodes.finished(ended), ended
         return info
 
     def plugins(self) -> dict[str, Any]:

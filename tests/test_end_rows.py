@@ -1,0 +1,97 @@
+"""The pipeline's compiled end-of-step passes against the numpy statements they replace, to the bit."""
+import numpy as np
+import pytest
+
+from corl_inspect.end_rows import outcome_rows, summed_terms
+
+
+@pytest.mark.parametrize("copies", [1, 7, 500])
+@pytest.mark.parametrize("rows", [0, 1, 3])
+def test_summed_terms_is_numpys_where_then_pythons_sum(copies, rows):
+    rng = np.random.default_rng(copies + 10 * rows)
+    terms = [rng.normal(0, 1, copies) * 10.0 ** rng.integers(-6, 6, copies) for _ in range(rows)]
+    for term in terms:  # signed zeros, where 0 + -0.0 is 0.0
+        term[rng.random(copies) < 0.2] = -0.0
+    running = rng.random(copies) < 0.8
+    want_terms = [np.where(running, term, 0.0) for term in terms]
+    want = np.asarray(sum(want_terms) if want_terms else np.zeros(copies), dtype=np.float64)
+    table = np.array(terms).reshape(rows, copies)
+    got, finite = summed_terms(table, running)
+    assert got.dtype == np.float64 and np.array_equal(got.view(np.uint64), want.view(np.uint64))
+    for row, want_row in zip(table, want_terms):  # the rows are zeroed in place where not running
+        assert np.array_equal(row.view(np.uint64), want_row.view(np.uint64))
+    assert finite is True
+    if rows and copies > 1:
+        for bad in (np.nan, np.inf, -np.inf):
+            broken = np.array(terms)
+            broken[-1, int(np.flatnonzero(running)[0])] = bad
+            assert summed_terms(broken, running)[1] is False
+            broken = np.array(terms)  # a copy that does not run pays 0, whatever its term
+            broken[0, int(np.flatnonzero(~running)[0])] = bad
+            assert summed_terms(broken, running)[1] is True
+
+
+@pytest.mark.parametrize("copies", [1, 9, 400])
+def test_outcome_rows_is_the_first_done_that_fired(copies):
+    rng = np.random.default_rng(copies)
+    flags = rng.random((4, copies)) < 0.15
+    truncates = np.array([False, False, True, False, True])  # by code: done 2 and done 4 are time limits
+    code, ended, terminated, truncated, any_ended = outcome_rows(flags, truncates)
+    want = np.zeros(copies, dtype=np.int64)  # the pipeline's numpy statements before the pass
+    for i in range(3, -1, -1):
+        want[flags[i]] = i + 1
+    assert code.dtype == np.int64 and np.array_equal(code, want)
+    assert np.array_equal(ended, want > 0) and any_ended is bool((want > 0).any())
+    assert np.array_equal(truncated, (want > 0) & truncates[want])
+    assert np.array_equal(terminated, (want > 0) & ~truncates[want])
+    quiet = outcome_rows(np.zeros((4, copies), dtype=bool), truncates)
+    assert not quiet[0].any() and not quiet[1].any() and quiet[4] is False
+
+
+OTHER_DTYPE_REWARDS = '''
+import numpy as np
+from corl_inspect.plugin import Reward
+
+
+class HalfReward(Reward):
+    """float32 terms: kept as float32 by np.where, then added as the sum promotes them."""
+    name = "half_reward"
+
+    def compute(self, signals, dones):
+        return np.full(self.num_envs, 0.1, dtype=np.float32)
+
+
+class CountReward(Reward):
+    name = "count_reward"
+
+    def compute(self, signals, dones):
+        return signals["episode"]["step"] % 3
+
+
+PLUGINS = (HalfReward, CountReward)
+'''
+
+
+def test_terms_of_other_dtypes_are_summed_as_numpy_sums_them(tmp_path):
+    """A term that is not float64 keeps the pipeline's numpy statements (its own dtype in
+    np.where, the sum's promotion), so the compiled pass changes nothing for it."""
+    from corl_inspect import ExperimentVectorEnv, load_experiment
+    from tests.conftest import EXPERIMENTS
+
+    (tmp_path / "other_rewards.py").write_text(OTHER_DTYPE_REWARDS)
+    path = tmp_path / "other.yaml"
+    path.write_text(f"name: other\nextends: {EXPERIMENTS / 'smoke.yaml'}\nplugins: [other_rewards.py]\n"
+                    "env:\n  rewards:\n    half: {plugin: half_reward}\n    count: {plugin: count_reward}\n")
+    env = ExperimentVectorEnv(load_experiment(path), num_envs=3, seed=0)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (60, 3, 3))
+    for step, action in enumerate(actions):
+        before = env.pipeline.steps.copy()
+        started = env.pipeline.needs_reset.copy()
+        _, reward, _, _, info = env.step(action)
+        terms = info["reward_terms"]
+        assert terms["half"].dtype == np.float32 and terms["count"].dtype == np.float64
+        running = ~started
+        assert np.array_equal(terms["count"], np.where(running, (before + 1) % 3, 0.0))
+        want = np.asarray(sum(terms[k] for k in terms if not k.startswith("_")), dtype=np.float64)
+        assert np.array_equal(reward.view(np.uint64), want.view(np.uint64))
