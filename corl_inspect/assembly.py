@@ -87,9 +87,11 @@ def _filter_spaces(plugin, component: Component, context: BuildContext, experime
     return outputs
 
 
-def assemble(experiment: Experiment, num_envs: int, info_level: str = "full", teacher: str | None = None) -> Pipeline:
+def assemble(experiment: Experiment, num_envs: int, info_level: str = "full", teacher: str | None = None,
+             info_layout: str = "vector") -> Pipeline:
     """Build every plugin for `num_envs` copies and wire them into a pipeline; `teacher`: the key
-    of a filter whose imitation target goes into every step's info (`corl_inspect.teacher`)."""
+    of a filter whose imitation target goes into every step's info (`corl_inspect.teacher`);
+    `info_layout`: gymnasium's vector layout, or "copy" (one copy, as a single env gives it)."""
     if num_envs < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}")
     context = BuildContext(num_envs=num_envs, configured=experiment.configured)
@@ -128,7 +130,7 @@ def assemble(experiment: Experiment, num_envs: int, info_level: str = "full", te
     files = {c.path.removeprefix("env."): origin_of(experiment.origins, (*c.path.split("."), "plugin"))
              for section in ("simulator", *SECTION_KINDS) for c in experiment.section(section)}  # who chose the plugin
     pipeline = Pipeline(num_envs, simulator, sections, info, experiment.episode_metrics, context.signal_spaces,
-                        info_level, experiment.check_outputs, files, built_from, experiment.origins)
+                        info_level, experiment.check_outputs, files, built_from, experiment.origins, info_layout)
     if teacher is not None:
         pipeline.teacher = build_teacher(experiment, teacher, sections, context.signal_spaces, pipeline.action_splits,
                                          num_envs, pipeline.action_space.shape[0])

@@ -33,6 +33,7 @@ from corl_inspect.spaces import concat_boxes
 from corl_inspect.teacher import ACTIVE as TEACHER_ACTIVE, TARGET as TEACHER_TARGET, Teacher
 
 INFO_LEVELS = ("full", "episode")  # full: every env.info quantity and reward term; episode: outcomes only
+INFO_LAYOUTS = ("vector", "copy")  # gymnasium's vector layout (each key beside its `_key` mask); one copy's (E = 1)
 
 
 @dataclass(frozen=True)
@@ -59,9 +60,14 @@ class Pipeline:
         files: Mapping[str, str | None] | None = None,
         built_from: Mapping[str, str] | None = None,
         origins: Mapping[tuple, str] | None = None,
+        info_layout: str = "vector",
     ) -> None:
         if info_level not in INFO_LEVELS:
             raise ValueError(f"info must be one of {', '.join(INFO_LEVELS)}, got {info_level!r}")
+        if info_layout not in INFO_LAYOUTS or (info_layout == "copy" and num_envs != 1):
+            raise ValueError(f"info_layout must be one of {', '.join(INFO_LAYOUTS)} ('copy' for one copy only), "
+                             f"got {info_layout!r} for {num_envs} copies")
+        self.info_layout = info_layout
         self.num_envs, self.simulator, self.sections = num_envs, simulator, dict(sections)
         self.actuators, self.filters, self.sensors = sections["actuators"], sections["filters"], sections["sensors"]
         self.observations, self.dones, self.rewards = sections["observation"], sections["dones"], sections["rewards"]
@@ -79,6 +85,7 @@ class Pipeline:
         self._observation_shapes = [(num_envs, int(s.shape[0])) for s in slices]  # each part's (E, width)
         self.action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
+        self._outcome_strs = [str(name) for name in self._outcome_names]  # the same as Python strings
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
         self._built_from = dict(built_from or {})  # 'dones.crash' -> 'filters.rta', which read its parameters when built
@@ -313,6 +320,13 @@ class Pipeline:
         `r`, `l`, `t` and the experiment's metrics (`episodes`). `any_ended` False: no copy's
         episode ended (code 0 everywhere), as the outcome pass found."""
         raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
+        raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
+        if restart:
+            self.episodes.restart(started, raw_terms)
+        else:
+            self.episodes.add(started, reward, raw_terms)
+        if self.info_layout == "copy":
+            return self._copy_info(raw, terms, code, any_ended)
         mask = self._all
         info: dict[str, Any] = {}
         if self.info_level == "full":
@@ -325,15 +339,29 @@ class Pipeline:
         if self.teacher is not None:
             info[TEACHER_TARGET], info["_" + TEACHER_TARGET] = self.teacher.target, mask
             info[TEACHER_ACTIVE], info["_" + TEACHER_ACTIVE] = self.teacher.active, mask
-        raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
-        if restart:
-            self.episodes.restart(started, raw_terms)
-        else:
-            self.episodes.add(started, reward, raw_terms)
         if any_ended:  # as gymnasium's RecordEpisodeStatistics: only on a step an episode ended, 0 elsewhere
             ended = code > 0
             if ended.any():
                 info["episode"], info["_episode"] = self.episodes.finished(ended), ended
+        return info
+
+    def _copy_info(self, raw: dict[str, np.ndarray], terms: dict[str, np.ndarray], code: np.ndarray,
+                   any_ended: bool) -> dict[str, Any]:
+        """The one copy's info, as `single_env.unbatch_info` makes it of the vector layout: the
+        same keys in the same order without masks (at E = 1 every entry is the copy's), (E,)
+        values as Python numbers, (E, ...) values as the copy's row."""
+        info: dict[str, Any] = {}
+        if self.info_level == "full":
+            for name, value in raw.items():
+                info[name] = value.item(0) if value.ndim == 1 else value[0]
+            info[REWARD_TERMS] = {key: value.item(0) for key, value in terms.items()}
+        info["outcome"] = self._outcome_strs[code.item(0)]
+        info["episode_step"] = self.steps.item(0)
+        if self.teacher is not None:
+            info[TEACHER_TARGET], info[TEACHER_ACTIVE] = self.teacher.target[0], self.teacher.active[0]
+        if any_ended and code.item(0) > 0:
+            episode = self.episodes.finished(code > 0)
+            info["episode"] = {key: value.item(0) for key, value in episode.items() if key[0] != "_"}
         return info
 
     def plugins(self) -> dict[str, Any]:

@@ -38,7 +38,7 @@ class ExperimentEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, experiment: Experiment | str | Path, render_mode: str | None = None) -> None:
-        self._vec = ExperimentVectorEnv(as_experiment(experiment), num_envs=1)
+        self._vec = ExperimentVectorEnv(as_experiment(experiment), num_envs=1, info_layout="copy")  # info unbatched
         self.experiment = self._vec.experiment
         self.observation_space = self._vec.single_observation_space
         self.action_space = self._vec.single_action_space
@@ -47,7 +47,7 @@ class ExperimentEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         obs, info = self._vec.reset(seed=seed, options=options)
-        return obs[0], unbatch_info(info)
+        return obs[0], info
 
     def step(self, action):
         action = np.asarray(action)
@@ -60,7 +60,7 @@ class ExperimentEnv(gym.Env):
                 raise
             raise ValueError(f"the action contains NaN or inf ({action.tolist()}); actions must be finite numbers, "
                              f"nominally in [{self.action_space.low[0]}, {self.action_space.high[0]}]") from None
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), unbatch_info(info)
+        return obs[0], reward.item(0), terminated.item(0), truncated.item(0), info
 
     def set_parameter(self, path: str, value: Any) -> None:
         self._vec.set_parameter(path, value)

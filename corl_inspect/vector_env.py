@@ -21,18 +21,20 @@ class ExperimentVectorEnv(gym.vector.VectorEnv):
     tunable parameter on all copies from the next step on. `info="episode"` keeps only `outcome`,
     `episode_step` and the finished `episode` in info (what a trainer reads), which is cheaper
     to pass through per-copy info wrappers. `teacher="rta"` adds filter rta's imitation target to
-    every step's info (`corl_inspect.teacher`, for `algorithm.imitation`). From a file: `corl_inspect.make_env(path, ...)`.
+    every step's info (`corl_inspect.teacher`, for `algorithm.imitation`). `info_layout="copy"`
+    (one copy only) gives that copy's info as the single env does (no masks, Python numbers):
+    what `corl_inspect.ExperimentEnv` uses. From a file: `corl_inspect.make_env(path, ...)`.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, experiment: Experiment, num_envs: int = 1, seed: int | None = None,
-                 info: str = "full", teacher: str | None = None) -> None:
+                 info: str = "full", teacher: str | None = None, info_layout: str = "vector") -> None:
         if not isinstance(experiment, Experiment):
             raise TypeError(f"ExperimentVectorEnv takes a loaded Experiment (corl_inspect.load_experiment), "
                             f"got {type(experiment).__name__}; corl_inspect.make_env also takes a path")
         self.experiment = experiment
-        self.pipeline = assemble(experiment, num_envs, info_level=info, teacher=teacher)
+        self.pipeline = assemble(experiment, num_envs, info_level=info, teacher=teacher, info_layout=info_layout)
         self.num_envs = num_envs
         self.single_observation_space = self.pipeline.observation_space
         self.single_action_space = self.pipeline.action_space

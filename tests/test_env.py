@@ -5,8 +5,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import corl_inspect
-from corl_inspect import ExperimentEnv, make_env
-from tests.conftest import BINARY, BLINN_PHONG
+from corl_inspect import ExperimentEnv, ExperimentVectorEnv, load_experiment, make_env
+from tests.conftest import BINARY, BLINN_PHONG, EXPERIMENTS
 
 
 @pytest.mark.parametrize("path", [BINARY, BLINN_PHONG])
@@ -173,3 +173,42 @@ def test_a_partial_reset_places_the_starts_in_order_and_leaves_the_rest_and_what
     for bad in (mask[:5], mask.astype(np.int64)):
         with pytest.raises(ValueError, match=r"reset mask must be \(6,\) bool"):
             sim.reset(bad, np.random.default_rng(0), None)
+
+
+def _same_values(a, b):
+    """Equal keys in the same order, equal types, equal values (arrays bit for bit)."""
+    assert type(a) is type(b), (a, b)
+    if isinstance(a, dict):
+        assert list(a) == list(b)
+        for key in a:
+            _same_values(a[key], b[key])
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    else:
+        assert a == b or (a != a and b != b), (a, b)
+
+
+@pytest.mark.parametrize("case", ["full", "episode", "teacher"])
+def test_the_copy_info_layout_is_the_vector_layout_unbatched(case):
+    """`info_layout="copy"` (what the single env uses) gives, step by step, what
+    `unbatch_info` makes of the vector layout: the same keys, types and values."""
+    from corl_inspect.episodes import WALL_TIME_KEY
+    from corl_inspect.single_env import unbatch_info
+
+    name = "quickstart_rta.yaml" if case == "teacher" else "quickstart.yaml"
+    experiment = load_experiment(EXPERIMENTS / name, ["env.dones.timeout.steps=40"])  # episodes end often
+    kwargs = {"info": "episode" if case == "episode" else "full", "teacher": "rta" if case == "teacher" else None}
+    vector = ExperimentVectorEnv(experiment, 1, seed=3, **kwargs)
+    copy = ExperimentVectorEnv(experiment, 1, seed=3, info_layout="copy", **kwargs)
+    _same_values(unbatch_info(vector.reset(seed=3)[1]), copy.reset(seed=3)[1])
+    actions = np.random.default_rng(3).uniform(-1, 1, (130, 1, 3))
+    ended = 0
+    for action in actions:
+        want, got = vector.step(action)[4], copy.step(action)[4]
+        if "episode" in want:  # the wall time differs between the two envs
+            ended += 1
+            want["episode"][WALL_TIME_KEY], got["episode"][WALL_TIME_KEY] = np.zeros(1), 0.0
+        _same_values(unbatch_info(want), got)
+    assert ended >= 2
+    with pytest.raises(ValueError, match="info_layout"):
+        ExperimentVectorEnv(experiment, 2, info_layout="copy")
