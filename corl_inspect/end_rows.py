@@ -1,10 +1,47 @@
-"""The pipeline's compiled passes at the end of a step: the reward terms summed, and the done
-flags turned into outcome codes, each one pass over the copies in place of a few numpy calls
-per term or per done (which at E = 1 cost more than the arithmetic)."""
+"""The pipeline's compiled passes at the end of a step: the done flags turned into outcome codes,
+and the reward terms summed, each one pass over the copies in place of a few numpy calls per
+done or per term (which at E = 1 cost more than the arithmetic). The outputs are allocated by
+the callers and filled here: an array a compiled function makes and returns costs more to hand
+back than numpy takes to make it."""
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+
+def outcome_rows(flags: np.ndarray, running: np.ndarray,
+                 truncates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """(code (E,) int64, ended, terminated, truncated (E,) bool, whether any copy ended) of the
+    done flags `flags` (D, E) bool, one done a row in the experiment's order, each row first
+    set to `flag & running` in place (a copy that starts now ends nothing): code is i + 1 for
+    the first done i that fired in a copy (0: none), ended where code > 0, truncated where that
+    done is a time limit (`truncates` (D + 1,) bool by code, its entry 0 False), terminated
+    where it ended otherwise."""
+    size = flags.shape[1]
+    code, ended = np.empty(size, dtype=np.int64), np.empty(size, dtype=np.bool_)
+    terminated, truncated = np.empty(size, dtype=np.bool_), np.empty(size, dtype=np.bool_)
+    any_ended = _outcome_rows(flags, np.ascontiguousarray(running, dtype=np.bool_), truncates, code, ended, terminated,
+                              truncated)
+    return code, ended, terminated, truncated, any_ended
+
+
+@njit(cache=True, nogil=True)
+def _outcome_rows(flags, running, truncates, code, ended, terminated, truncated):  # pragma: no cover - compiled
+    dones, size = flags.shape
+    any_ended = False
+    for e in range(size):
+        first = 0
+        for d in range(dones):
+            fired = flags[d, e] and running[e]
+            flags[d, e] = fired
+            if fired and first == 0:
+                first = d + 1
+        code[e] = first
+        ended[e] = first > 0
+        truncated[e] = first > 0 and truncates[first]
+        terminated[e] = first > 0 and not truncates[first]
+        any_ended |= first > 0
+    return any_ended
 
 
 def summed_terms(terms: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -12,13 +49,13 @@ def summed_terms(terms: np.ndarray, running: np.ndarray) -> tuple[np.ndarray, bo
     row first set to 0.0 in place where `running` (E,) bool is False: the rows become
     `np.where(running, term, 0.0)` and the reward their sum in row order from 0, as Python's
     `sum` of those arrays adds them, with `np.isfinite(reward).all()`."""
-    return _summed_terms(terms, np.ascontiguousarray(running, dtype=np.bool_))
+    reward = np.empty(terms.shape[1])
+    return reward, _summed_terms(terms, np.ascontiguousarray(running, dtype=np.bool_), reward)
 
 
 @njit(cache=True, nogil=True)
-def _summed_terms(terms, running):  # pragma: no cover - compiled
+def _summed_terms(terms, running, reward):  # pragma: no cover - compiled
     rows, size = terms.shape
-    reward = np.empty(size)
     finite = True
     for e in range(size):
         total = 0.0  # sum(): 0 + the first term, then each next one (-0.0 + 0 is 0.0, as there)
@@ -28,34 +65,19 @@ def _summed_terms(terms, running):  # pragma: no cover - compiled
             total = total + terms[r, e]
         reward[e] = total
         finite &= np.isfinite(total)
-    return reward, finite
+    return finite
 
 
-def outcome_rows(flags: np.ndarray, truncates: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                                   bool]:
-    """(code (E,) int64, ended, terminated, truncated (E,) bool, whether any copy ended) of the
-    done flags `flags` (D, E) bool, one done a row in the experiment's order: code is i + 1 for
-    the first done i that fired in a copy (0: none), ended where code > 0, truncated where that
-    done is a time limit (`truncates` (D + 1,) bool by code, its entry 0 False), terminated
-    where it ended otherwise."""
-    return _outcome_rows(flags, truncates)
+def all_finite(values: np.ndarray) -> bool:
+    """`np.isfinite(values).all()` for an (E, K) array (the step's float32 observation), in one
+    compiled pass without the (E, K) temporary."""
+    return _all_finite(values) if values.ndim == 2 else bool(np.isfinite(values).all())
 
 
 @njit(cache=True, nogil=True)
-def _outcome_rows(flags, truncates):  # pragma: no cover - compiled
-    dones, size = flags.shape
-    code = np.zeros(size, dtype=np.int64)
-    ended_rows = np.zeros(size, dtype=np.bool_)
-    terminated = np.zeros(size, dtype=np.bool_)
-    truncated = np.zeros(size, dtype=np.bool_)
-    ended = False
-    for e in range(size):
-        for d in range(dones):
-            if flags[d, e]:
-                code[e] = d + 1
-                ended_rows[e] = True
-                truncated[e] = truncates[d + 1]
-                terminated[e] = not truncates[d + 1]
-                ended = True
-                break
-    return code, ended_rows, terminated, truncated, ended
+def _all_finite(values):  # pragma: no cover - compiled
+    finite = True
+    for e in range(values.shape[0]):
+        for k in range(values.shape[1]):
+            finite &= np.isfinite(values[e, k])
+    return finite

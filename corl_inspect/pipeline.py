@@ -22,7 +22,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from corl_inspect.action_rows import zeroed_where_started
-from corl_inspect.end_rows import outcome_rows, summed_terms
+from corl_inspect.end_rows import all_finite, outcome_rows, summed_terms
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
 from corl_inspect.output_checks import OutputChecks
@@ -97,6 +97,7 @@ class Pipeline:
         self._reward_keys = [r.key for r in self.rewards]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
+        self._outcome: tuple | None = None  # the latest step's outcomes, found with its done flags
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
         self.teacher: Teacher | None = None  # set by `assemble` where a filter teaches the policy
@@ -151,8 +152,8 @@ class Pipeline:
         running = ~started
         self._measure(signals, started)
         flags = self._end_flags(signals, running)
-        terms, reward = self._rewards(signals, signals["dones"], running)
-        code, terminated, truncated, any_ended = self._outcomes(flags)
+        terms, reward = self._rewards(signals, flags, running)
+        code, terminated, truncated, any_ended = self._outcomes()
         obs = self._observation(signals)
         return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code, any_ended)
 
@@ -237,20 +238,21 @@ class Pipeline:
                                    self.signal_spaces[sensor.key])
         self.last_signals = signals
 
-    def _end_flags(self, signals: Signals, running: np.ndarray) -> np.ndarray:
-        """Each done's (E,) flag (never for a copy that starts now), as rows of a (D, E) bool
-        array in the experiment's order, also by key as `signals["dones"]`."""
-        flags = np.empty((len(self.dones), self.num_envs), dtype=bool)
-        for row, d in zip(flags, self.dones):
+    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
+        """Each done's (E,) flag (never for a copy that starts now) by key, also as
+        `signals["dones"]`, and from them the step's outcomes (`_outcomes`)."""
+        flags = np.empty((len(self.dones), self.num_envs), dtype=bool)  # one done a row
+        for row, d in enumerate(self.dones):
             try:
                 flag = d.plugin.check(signals)
             except ParameterError as exc:
                 raise self._parameter_error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            np.logical_and(flag, running, out=row)  # as bool: never integers used as indices
-        signals["dones"] = dict(zip(self._done_keys, flags))
-        return flags
+            flags[row] = flag  # as bool: never integers used as indices
+        self._outcome = outcome_rows(flags, running, self._truncates)  # the rows become flag & running
+        signals["dones"] = by_key = dict(zip(self._done_keys, flags))
+        return by_key
 
     def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
         """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
@@ -279,11 +281,11 @@ class Pipeline:
             self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
         return terms, reward
 
-    def _outcomes(self, flags: np.ndarray):
+    def _outcomes(self):
         """(E,) outcome codes (0: running, i: the i-th done, the first listed that fired wins),
-        the terminated and truncated flags, and whether any copy ended."""
-        code, self.needs_reset, terminated, truncated, ended = outcome_rows(flags, self._truncates)
-        return code, terminated, truncated, ended
+        the terminated and truncated flags, and whether any copy ended; from `_end_flags`."""
+        code, self.needs_reset, terminated, truncated, any_ended = self._outcome
+        return code, terminated, truncated, any_ended
 
     def _observation(self, signals: Signals) -> np.ndarray:
         parts = []
@@ -302,7 +304,7 @@ class Pipeline:
                                         f"{shape} for {self.num_envs} copies")
         # one float32 array, each part cast as astype would (round to nearest), in one call
         obs = np.concatenate(parts, axis=1, dtype=np.float32, casting="unsafe")  # one part at least (schema)
-        if not np.isfinite(obs).all():
+        if not all_finite(obs):
             self._refuse_non_finite(obs)
         return obs
 

@@ -32,20 +32,24 @@ def test_summed_terms_is_numpys_where_then_pythons_sum(copies, rows):
 
 
 @pytest.mark.parametrize("copies", [1, 9, 400])
-def test_outcome_rows_is_the_first_done_that_fired(copies):
+def test_outcome_rows_is_the_first_done_that_fired_in_a_running_copy(copies):
     rng = np.random.default_rng(copies)
-    flags = rng.random((4, copies)) < 0.15
+    fired = rng.random((4, copies)) < 0.15
+    running = rng.random(copies) < 0.8
     truncates = np.array([False, False, True, False, True])  # by code: done 2 and done 4 are time limits
-    code, ended, terminated, truncated, any_ended = outcome_rows(flags, truncates)
-    want = np.zeros(copies, dtype=np.int64)  # the pipeline's numpy statements before the pass
+    flags = fired.copy()
+    code, ended, terminated, truncated, any_ended = outcome_rows(flags, running, truncates)
+    masked = [np.asarray(row, dtype=bool) & running for row in fired]  # the pipeline's numpy statements before
+    assert np.array_equal(flags, np.array(masked))  # the rows, in place
+    want = np.zeros(copies, dtype=np.int64)
     for i in range(3, -1, -1):
-        want[flags[i]] = i + 1
+        want[masked[i]] = i + 1
     assert code.dtype == np.int64 and np.array_equal(code, want)
     assert np.array_equal(ended, want > 0) and any_ended is bool((want > 0).any())
     assert np.array_equal(truncated, (want > 0) & truncates[want])
     assert np.array_equal(terminated, (want > 0) & ~truncates[want])
-    quiet = outcome_rows(np.zeros((4, copies), dtype=bool), truncates)
-    assert not quiet[0].any() and not quiet[1].any() and quiet[4] is False
+    quiet = outcome_rows(np.ones((4, copies), dtype=bool), np.zeros(copies, dtype=bool), truncates)
+    assert not quiet[0].any() and not quiet[1].any() and not quiet[2].any() and quiet[4] is False
 
 
 OTHER_DTYPE_REWARDS = '''
@@ -95,3 +99,18 @@ def test_terms_of_other_dtypes_are_summed_as_numpy_sums_them(tmp_path):
         assert np.array_equal(terms["count"], np.where(running, (before + 1) % 3, 0.0))
         want = np.asarray(sum(terms[k] for k in terms if not k.startswith("_")), dtype=np.float64)
         assert np.array_equal(reward.view(np.uint64), want.view(np.uint64))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_all_finite_is_numpys_isfinite_all(dtype):
+    from corl_inspect.end_rows import all_finite
+
+    rng = np.random.default_rng(5)
+    values = rng.normal(0, 1e30, (300, 11)).astype(dtype)
+    assert all_finite(values) is True and all_finite(values[:1]) is True and all_finite(values[::3, ::2]) is True
+    for bad in (np.nan, np.inf, -np.inf):
+        for where in ((0, 0), (299, 10), (150, 4)):
+            broken = values.copy()
+            broken[where] = bad
+            assert all_finite(broken) is False and all_finite(broken[where[0]:where[0] + 1]) is False
+    assert all_finite(np.zeros(3)) is True and all_finite(np.array([1.0, np.nan])) is False  # not (E, K): numpy's
