@@ -60,6 +60,8 @@ class Scaled(ReadsSource, Observation):
         # one factor for every element: multiplied as a float64 number (the same products and
         # dtype as with the factor array, without broadcasting it over the copies)
         self._multiplier = self._scale[0] if np.all(self._scale == self._scale[0]) else self._scale
+        self._read = (source, field)  # the source is not tunable: split once
+        self._rows = len(signal.shape) == 1  # (E, K) already: flattening each copy changes nothing
 
     def _factor(self, space: spaces.Box) -> np.ndarray:
         size = int(np.prod(space.shape))
@@ -86,8 +88,11 @@ class Scaled(ReadsSource, Observation):
         return self._space
 
     def observe(self, signals: Signals) -> np.ndarray:
-        value = read_signal(signals, self.params.source)
-        return value.reshape(value.shape[0], -1) * self._multiplier
+        source, field = self._read
+        value = signals[source][field]
+        if not self._rows:
+            value = value.reshape(value.shape[0], -1)
+        return value * self._multiplier
 
 
 class MaxStepsParams(Params):

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 from pydantic import ValidationError
 
-from corl_inspect.action_rows import zeroed_where_started
+from corl_inspect.action_rows import PASSED_DTYPES, zeroed_where_started
 from corl_inspect.end_rows import all_finite, outcome_rows, summed_terms
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import ExperimentError, PluginOutputError
@@ -83,6 +83,7 @@ class Pipeline:
         self.observation_space = concat_boxes(slices)
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
         self._observation_shapes = [(num_envs, int(s.shape[0])) for s in slices]  # each part's (E, width)
+        self._actions_shape = (num_envs, self.action_space.shape[0])  # what `step` takes
         self.action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._outcome_strs = [str(name) for name in self._outcome_names]  # the same as Python strings
@@ -161,8 +162,9 @@ class Pipeline:
     def _checked(self, actions: np.ndarray, started: np.ndarray) -> np.ndarray:
         """The actions as a new (E, A) float64 array, zeros in the copies `started`; refused by
         name where the shape is not (E, A) or any value (a started copy's too) is not finite."""
-        actions = np.asarray(actions, dtype=np.float64)
-        expected = (self.num_envs, self.action_space.shape[0])
+        if type(actions) is not np.ndarray or actions.dtype not in PASSED_DTYPES:  # float32 is widened compiled
+            actions = np.asarray(actions, dtype=np.float64)
+        expected = self._actions_shape
         if actions.shape != expected:  # never reshaped: a fitting size in another shape mixes up copies
             raise ValueError(f"actions must have shape {expected} (copies, action size), got {actions.shape}")
         zeroed, finite = zeroed_where_started(actions, started)
@@ -193,6 +195,8 @@ class Pipeline:
         given the state before the step. Each filter's outputs become its signals; `idle` (at
         reset, where nothing steps) passes the controls through and reports every other field as
         zeros (no intervention, no correction)."""
+        if not self.filters and len(signals) == 1:
+            return next(iter(signals.values()))  # the one actuator's controls, read only by the simulator
         controls = {k: v for actuator_controls in signals.values() for k, v in actuator_controls.items()}
         if not self.filters:
             return controls
