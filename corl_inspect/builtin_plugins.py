@@ -61,7 +61,6 @@ class Scaled(ReadsSource, Observation):
         # dtype as with the factor array, without broadcasting it over the copies)
         self._multiplier = self._scale[0] if np.all(self._scale == self._scale[0]) else self._scale
         self._read = (source, field)  # the source is not tunable: split once
-        self._rows = len(signal.shape) == 1  # (E, K) already: flattening each copy changes nothing
 
     def _factor(self, space: spaces.Box) -> np.ndarray:
         size = int(np.prod(space.shape))
@@ -90,7 +89,7 @@ class Scaled(ReadsSource, Observation):
     def observe(self, signals: Signals) -> np.ndarray:
         source, field = self._read
         value = signals[source][field]
-        if not self._rows:
+        if value.ndim != 2:  # (E, K) already: flattening each copy changes nothing
             value = value.reshape(value.shape[0], -1)
         return value * self._multiplier
 

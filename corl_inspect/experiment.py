@@ -246,6 +246,10 @@ def _component(section: str, key: str, raw: Any, registry: Registry, origins: Or
     if section != "simulator" and not (isinstance(key, str) and re.fullmatch(IDENTIFIER, key)):
         raise ExperimentError("component names must be identifiers", file=file, key=key_path(loc), given=key,
                               allowed="letters, digits and _, not starting with a digit")
+    if section == "rewards" and key.startswith("_"):
+        raise ExperimentError("a reward's key names its term in info['reward_terms'], where gymnasium's vector "
+                              "layout puts a mask named '_' + key beside each term", file=file, key=key_path(loc),
+                              given=key, allowed="an identifier not starting with _")
     if section in SOURCE_SECTIONS and key in RESERVED_SOURCES:
         raise ExperimentError("this name is reserved for a built-in signal source", file=file, key=key_path(loc),
                               given=key, allowed=f"any identifier but {', '.join(RESERVED_SOURCES)}")

@@ -90,6 +90,12 @@ class OutputChecks:
             if bad.size:
                 raise PluginOutputError(f"{self.named('rewards.' + key, plugins[key])} returned a non-finite "
                                         f"reward ({float(value[bad[0]])}) in copies {bad[:8].tolist()}")
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = sum(terms.values())
+        bad = np.flatnonzero(~np.isfinite(total))
+        raise PluginOutputError(f"the reward terms {', '.join(f'env.rewards.{k}' for k in terms)} are finite but "
+                                f"their sum overflows (to {float(total[bad[0]])}) in copies {bad[:8].tolist()}; "
+                                f"each term must stay far below 1e308")
 
     def named(self, where: str, plugin: object) -> str:
         """'experiments/x.yaml: env.sensors.camera (plugin 'inspection_camera')'."""

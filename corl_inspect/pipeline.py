@@ -84,6 +84,7 @@ class Pipeline:
         self._observation_edges = np.cumsum([s.shape[0] for s in slices])
         self._observation_shapes = [(num_envs, int(s.shape[0])) for s in slices]  # each part's (E, width)
         self._actions_shape = (num_envs, self.action_space.shape[0])  # what `step` takes
+        self._copies = (num_envs,)  # the shape of a done's flags and a reward's terms
         self.action_splits = np.cumsum([int(np.prod(a.plugin.action_space().shape)) for a in self.actuators])[:-1]
         self._outcome_names = np.array(["", *(d.key for d in self.dones)])  # outcome code -> name
         self._outcome_strs = [str(name) for name in self._outcome_names]  # the same as Python strings
@@ -196,7 +197,7 @@ class Pipeline:
         reset, where nothing steps) passes the controls through and reports every other field as
         zeros (no intervention, no correction)."""
         if not self.filters and len(signals) == 1:
-            return next(iter(signals.values()))  # the one actuator's controls, read only by the simulator
+            return dict(next(iter(signals.values())))  # the one actuator's controls (a copy: its signals stay)
         controls = {k: v for actuator_controls in signals.values() for k, v in actuator_controls.items()}
         if not self.filters:
             return controls
@@ -253,7 +254,11 @@ class Pipeline:
                 raise self._parameter_error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
-            flags[row] = flag  # as bool: never integers used as indices
+            if type(flag) is np.ndarray and flag.shape == self._copies:
+                flags[row] = flag  # as bool: never integers used as indices
+            else:  # the numpy statement, which broadcasts a scalar; anything but (E,) is refused by name
+                flags[row] = self._one_per_copy(np.asarray(flag, dtype=bool) & running, flag, f"dones.{d.key}",
+                                                d.plugin, "a done returns (E,) bool, one flag per copy")
         self._outcome = outcome_rows(flags, running, self._truncates)  # the rows become flag & running
         signals["dones"] = by_key = dict(zip(self._done_keys, flags))
         return by_key
@@ -269,21 +274,32 @@ class Pipeline:
                 raise self._parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
-            if type(term) is np.ndarray and term.dtype == np.float64:
+            if type(term) is np.ndarray and term.dtype == np.float64 and term.shape == self._copies:
                 table[row] = term
             else:
-                plain = False  # another dtype keeps its own in np.where and in the sum
+                plain = False  # another dtype keeps its own in np.where and in the sum; a scalar broadcasts
             computed.append(term)
         if plain:
             reward, finite = summed_terms(table, running)
             terms = dict(zip(self._reward_keys, table))
         else:
-            terms = {key: np.where(running, term, 0.0) for key, term in zip(self._reward_keys, computed)}
-            reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
+            terms = {r.key: self._one_per_copy(np.where(running, term, 0.0), term, f"rewards.{r.key}", r.plugin,
+                                               "a reward returns (E,) floats, one per copy")
+                     for r, term in zip(self.rewards, computed)}
+            with np.errstate(over="ignore", invalid="ignore"):  # a sum that overflows is refused below
+                reward = np.asarray(sum(terms.values()) if terms else np.zeros(self.num_envs), dtype=np.float64)
             finite = bool(np.isfinite(reward).all())
         if not finite:
             self.checks.refuse_non_finite_reward(terms, {r.key: r.plugin for r in self.rewards})
         return terms, reward
+
+    def _one_per_copy(self, value: np.ndarray, given: Any, where: str, plugin: Plugin, contract: str) -> np.ndarray:
+        """`value` (made of the plugin's output `given`) if it is (E,), else a PluginOutputError
+        naming the plugin (never spread or cut across copies), whatever `check_outputs` says."""
+        if value.shape != self._copies:
+            raise PluginOutputError(f"{self.checks.named(where, plugin)} returned an array of shape "
+                                    f"{np.shape(given)}; {contract}")
+        return value
 
     def _outcomes(self):
         """(E,) outcome codes (0: running, i: the i-th done, the first listed that fired wins),
@@ -323,7 +339,8 @@ class Pipeline:
               code: np.ndarray, any_ended: bool = True, restart: bool = False) -> dict[str, Any]:
         """Raw quantities in gymnasium's vector layout: each key beside a `_key` mask. On the
         step an episode ends (only then), `episode` (masked to the copies that ended) holds gymnasium's
-        `r`, `l`, `t` and the experiment's metrics (`episodes`). `any_ended` False: no copy's
+        `r`, `l`, `t` and the experiment's metrics (`episodes`); with `info_layout="copy"` the
+        one copy's info instead (`_copy_info`). `any_ended` False: no copy's
         episode ended (code 0 everywhere), as the outcome pass found."""
         raw = {name: signals[source][field] for name, (source, field) in self.info_sources.items()}
         raw_terms = raw | {self._term_info[k]: v for k, v in terms.items()}
@@ -354,7 +371,8 @@ class Pipeline:
     def _copy_info(self, raw: dict[str, np.ndarray], terms: dict[str, np.ndarray], code: np.ndarray,
                    any_ended: bool) -> dict[str, Any]:
         """The one copy's info, as `single_env.unbatch_info` makes it of the vector layout: the
-        same keys in the same order without masks (at E = 1 every entry is the copy's), (E,)
+        same keys in the same order without masks (at E = 1 every entry is the copy's; no key of
+        info, of a reward term or of a metric starts with '_', the experiment refuses it), (E,)
         values as Python numbers, (E, ...) values as the copy's row."""
         info: dict[str, Any] = {}
         if self.info_level == "full":

@@ -169,6 +169,12 @@ def test_reserved_component_name(tmp_path):
     assert "reserved" in str(err)
 
 
+def test_a_reward_key_starting_with_an_underscore_is_refused(tmp_path):
+    """A reward's key names its term in info['reward_terms'], beside gymnasium's '_' + key masks."""
+    err = error_of(child(tmp_path, "env: {rewards: {_bonus: {plugin: done_reward, done: timeout, value: 1.0}}}"))
+    assert err.key == "env.rewards._bonus" and "child.yaml" in str(err) and "not starting with _" in str(err)
+
+
 def test_sim_state_field_that_does_not_exist(tmp_path):
     err = error_of(child(tmp_path, "env: {sensors: {position: {field: positon}}}"))
     assert err.key == "env.sensors.position" and "positon" in str(err) and "position" in str(err)

@@ -78,7 +78,23 @@ class FloatDone(Done):
         return np.zeros(self.num_envs)
 
 
-PLUGINS = (NanReward, WideReward, ShortSensor, LateBadSensor, FlatObservation, FloatDone)
+class ColumnDone(Done):
+    """(E, 1) flags where (E,) is due."""
+    name = "column_done"
+
+    def check(self, signals):
+        return np.zeros((self.num_envs, 1), dtype=bool)
+
+
+class HugeReward(Reward):
+    """Finite, and large enough that two of it overflow."""
+    name = "huge_reward"
+
+    def compute(self, signals, dones):
+        return np.full(self.num_envs, 1e308)
+
+
+PLUGINS = (NanReward, WideReward, ShortSensor, LateBadSensor, FlatObservation, FloatDone, ColumnDone, HugeReward)
 '''
 
 BAD_CASES = {
@@ -130,6 +146,33 @@ def test_a_non_finite_reward_is_refused_even_with_output_checks_off(tmp_path):
     env = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=never"]), num_envs=2)
     env.reset(seed=0)
     with pytest.raises(PluginOutputError, match=r"nan_reward.*copies \[1\]"):
+        env.step(np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize("copies", [1, 3])
+@pytest.mark.parametrize("section, plugin, message", [
+    ("dones", "column_done", r"env\.dones\.bad \(plugin 'column_done'\) returned an array of shape \((1|3), 1\).*"
+                             r"a done returns \(E,\) bool"),
+    ("rewards", "wide_reward", r"env\.rewards\.bad \(plugin 'wide_reward'\) returned an array of shape "
+                               r"\((1|3), 1\).*a reward returns \(E,\) floats"),
+])
+def test_a_done_or_reward_not_one_per_copy_is_refused_even_with_output_checks_off(tmp_path, copies, section, plugin,
+                                                                                   message):
+    """Never spread over or cut across the copies, E = 1 included (a (1, 1) array fits one copy's slot)."""
+    path = _experiment_with(tmp_path, f"bad_{plugin}", section, "bad", plugin)
+    env = ExperimentVectorEnv(load_experiment(path, ["env.check_outputs=never"]), num_envs=copies)
+    with pytest.raises(PluginOutputError, match=message):
+        env.reset(seed=0)
+        env.step(np.zeros((copies, 3)))
+
+
+def test_a_reward_whose_finite_terms_overflow_is_refused(tmp_path):
+    path = _experiment_with(tmp_path, "huge", "rewards", "huge", "huge_reward")
+    path.write_text(path.read_text() + "    huge_too: {plugin: huge_reward}\n")
+    env = ExperimentVectorEnv(load_experiment(path), num_envs=2)
+    with pytest.raises(PluginOutputError, match=r"env\.rewards\.huge, env\.rewards\.huge_too are finite but "
+                                                r"their sum overflows \(to inf\) in copies \[0, 1\]"):
+        env.reset(seed=0)
         env.step(np.zeros((2, 3)))
 
 
