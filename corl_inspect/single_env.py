@@ -42,6 +42,7 @@ class ExperimentEnv(gym.Env):
         self.experiment = self._vec.experiment
         self.observation_space = self._vec.single_observation_space
         self.action_space = self._vec.single_action_space
+        self._action_shape = self.action_space.shape  # read every step (Box.shape is a property)
         self.render_mode = render_mode
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -51,8 +52,8 @@ class ExperimentEnv(gym.Env):
 
     def step(self, action):
         action = np.asarray(action)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"an action must have shape {self.action_space.shape}, got {action.shape}")
+        if action.shape != self._action_shape:
+            raise ValueError(f"an action must have shape {self._action_shape}, got {action.shape}")
         try:  # the pipeline refuses a non-finite action before anything moves; said here without copies
             obs, reward, terminated, truncated, info = self._vec.step(action[None])
         except ValueError:

@@ -218,20 +218,26 @@ def clear_started(inspected, started):  # pragma: no cover - compiled
             inspected[e, :] = False
 
 
-@njit(cache=True, nogil=True)
-def count_outputs(count, started, rewarded, n):  # pragma: no cover - compiled
+def count_outputs(count, started, rewarded, n):
     """From the inspected counts (E,) after a step: new_points (a start: all it saw, since none
     was paid yet; else those since the last reward), inspected_fraction (count / n) and
     remaining (n - count), as new arrays; `rewarded` (E,) becomes what is now paid for (0 at a
-    start), in place. The numpy statements of `count_outputs_reference`, element by element."""
+    start), in place. The numpy statements of `count_outputs_reference`, element by element, in
+    one compiled pass that fills arrays numpy made (a compiled function's new arrays cost more
+    to hand back)."""
     size = count.shape[0]
     new_points, fraction, remaining = np.empty(size), np.empty(size), np.empty(size)
-    for e in range(size):
+    _count_outputs(count, started, rewarded, float(n), new_points, fraction, remaining)
+    return new_points, fraction, remaining
+
+
+@njit(cache=True, nogil=True)
+def _count_outputs(count, started, rewarded, n, new_points, fraction, remaining):  # pragma: no cover - compiled
+    for e in range(count.shape[0]):
         new_points[e] = count[e] if started[e] else count[e] - rewarded[e]
         rewarded[e] = 0.0 if started[e] else count[e]
         fraction[e] = count[e] / n
         remaining[e] = n - count[e]
-    return new_points, fraction, remaining
 
 
 def count_outputs_reference(count, started, rewarded, n):
