@@ -19,16 +19,15 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-from pydantic import ValidationError
 
 from corl_inspect.action_rows import PASSED_DTYPES, zeroed_where_started
 from corl_inspect.end_rows import all_finite, outcome_rows, summed_terms
 from corl_inspect.episodes import EpisodeAccumulator
-from corl_inspect.errors import ExperimentError, PluginOutputError
+from corl_inspect.errors import PluginOutputError
 from corl_inspect.output_checks import OutputChecks
-from corl_inspect.parameter_errors import parameter_error
+from corl_inspect.run_parameters import RunParameters
 from corl_inspect.plugin import ParameterError, Plugin, Signals, SignalSpaces, Simulator
-from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info, split_parameter_path
+from corl_inspect.schema import REWARD_TERMS, MetricSpec, reward_term_info
 from corl_inspect.spaces import concat_boxes
 from corl_inspect.teacher import ACTIVE as TEACHER_ACTIVE, TARGET as TEACHER_TARGET, Teacher
 
@@ -75,7 +74,6 @@ class Pipeline:
         # each plugin's output against what it declares; `files`: 'sensors.camera' -> the file that configured it
         checked = ["simulator", *(f"{section}.{p.key}" for section, parts in sections.items() for p in parts)]
         self.checks = OutputChecks(check_outputs, num_envs, files, expected=checked)
-        self._files, self._origins = dict(files or {}), dict(origins or {})  # for a plugin's ParameterError
         # what every step needs, computed once
         self.action_space = concat_boxes([a.plugin.action_space() for a in self.actuators])
         slices = [o.plugin.space() for o in self.observations]
@@ -90,7 +88,7 @@ class Pipeline:
         self._outcome_strs = [str(name) for name in self._outcome_names]  # the same as Python strings
         self._truncates = np.array([False, *(d.plugin.truncates for d in self.dones)])  # outcome code -> truncation?
         self._by_path = {f"{section}.{p.key}": p.plugin for section, parts in self.sections.items() for p in parts}
-        self._built_from = dict(built_from or {})  # 'dones.crash' -> 'filters.rta', which read its parameters when built
+        self.parameters = RunParameters(simulator, self.sections, self._by_path, files, built_from, origins)
         self._all = np.ones(num_envs, dtype=bool)
         self._mask_keys = {name: "_" + name for name in info}  # gymnasium's `_key` beside each info key
         self._term_masks = {"_" + r.key: self._all for r in self.rewards}
@@ -185,7 +183,7 @@ class Pipeline:
             for a, s in zip(self.actuators, slices):
                 signals[a.key] = a.plugin.act(s)
         except ParameterError as exc:
-            raise self._parameter_error(f"actuators.{a.key}", a.plugin, exc) from None
+            raise self.parameters.error(f"actuators.{a.key}", a.plugin, exc) from None
         if self.checks.pending:
             for a in self.actuators:
                 self.checks.fields(f"actuators.{a.key}", a.plugin, signals[a.key], self.signal_spaces[a.key])
@@ -212,7 +210,7 @@ class Pipeline:
                 try:
                     out = f.plugin.apply(signals)
                 except ParameterError as exc:
-                    raise self._parameter_error(f"filters.{f.key}", f.plugin, exc) from None
+                    raise self.parameters.error(f"filters.{f.key}", f.plugin, exc) from None
                 if self.checks.pending:
                     self.checks.fields(f"filters.{f.key}", f.plugin, out, self.signal_spaces[f.key])
             signals[f.key] = out
@@ -237,7 +235,7 @@ class Pipeline:
             try:
                 signals[sensor.key] = sensor.plugin.measure(signals, started)
             except ParameterError as exc:
-                raise self._parameter_error(f"sensors.{sensor.key}", sensor.plugin, exc) from None
+                raise self.parameters.error(f"sensors.{sensor.key}", sensor.plugin, exc) from None
             if self.checks.pending:
                 self.checks.fields(f"sensors.{sensor.key}", sensor.plugin, signals[sensor.key],
                                    self.signal_spaces[sensor.key])
@@ -251,7 +249,7 @@ class Pipeline:
             try:
                 flag = d.plugin.check(signals)
             except ParameterError as exc:
-                raise self._parameter_error(f"dones.{d.key}", d.plugin, exc) from None
+                raise self.parameters.error(f"dones.{d.key}", d.plugin, exc) from None
             if self.checks.pending:
                 self.checks.flags(f"dones.{d.key}", d.plugin, flag)
             if type(flag) is np.ndarray and flag.shape == self._copies:
@@ -271,7 +269,7 @@ class Pipeline:
             try:
                 term = r.plugin.compute(signals, flags)
             except ParameterError as exc:
-                raise self._parameter_error(f"rewards.{r.key}", r.plugin, exc) from None
+                raise self.parameters.error(f"rewards.{r.key}", r.plugin, exc) from None
             if self.checks.pending:
                 self.checks.values(f"rewards.{r.key}", r.plugin, term)
             if type(term) is np.ndarray and term.dtype == np.float64 and term.shape == self._copies:
@@ -313,7 +311,7 @@ class Pipeline:
             for o in self.observations:
                 parts.append(o.plugin.observe(signals))
         except ParameterError as exc:
-            raise self._parameter_error(f"observation.{o.key}", o.plugin, exc) from None
+            raise self.parameters.error(f"observation.{o.key}", o.plugin, exc) from None
         if self.checks.pending:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
@@ -392,54 +390,9 @@ class Pipeline:
         """Every plugin by its place: 'simulator', then 'SECTION.KEY' in running order."""
         return {"simulator": self.simulator, **self._by_path}
 
-    # --- run-time parameters ------------------------------------------------------------------
-    def _parameter_error(self, where: str, plugin: Plugin, exc: ParameterError) -> ExperimentError:
-        """A plugin's `ParameterError` while it runs, with the values the plugins hold now."""
-        return parameter_error(exc, f"env.{where}", plugin.name, "while running", self._origins,
-                               self._value_now, component_file=self._files.get(where))
-
-    def _value_now(self, loc: tuple) -> Any:
-        """The value a plugin holds now for the parameter at key path `loc`
-        ('env', SECTION, NAME, PARAM, ... or 'env', 'simulator', PARAM, ...); None where there is none."""
-        if loc[:1] != ("env",) or len(loc) < 3:
-            return None
-        if loc[1] == "simulator":
-            plugin, params = self.simulator, loc[2:]
-        else:
-            plugin, params = self._by_path.get(".".join(loc[1:3])), loc[3:]
-        if plugin is None or not params:
-            return None
-        value: Any = plugin.params
-        for part in params:
-            value = value.get(part) if isinstance(value, Mapping) else getattr(value, part, None)
-        return value
-
-    def _find(self, path: str) -> tuple[Plugin, str, str]:
-        section, key, param = split_parameter_path(path)
-        plugin = self._by_path.get(f"{section}.{key}")
-        if plugin is None:
-            raise ExperimentError(f"no {section} entry of this name", key=path, given=key,
-                                  allowed=", ".join(p.key for p in self.sections[section]))
-        if param not in plugin.tunable:
-            raise ExperimentError(f"{plugin.name} cannot change this parameter while running", key=path,
-                                  given=param, allowed=", ".join(plugin.tunable) or "none")
-        return plugin, param, f"env.{section}.{key}.{param}"
-
+    # --- run-time parameters (corl_inspect.run_parameters) -------------------------------------
     def get_parameter(self, path: str) -> Any:
-        plugin, param, _ = self._find(path)
-        return getattr(plugin.params, param)
+        return self.parameters.get(path)
 
     def set_parameter(self, path: str, value: Any) -> None:
-        """Set a tunable plugin parameter for all copies, checked by the plugin's model; not one
-        of a component another plugin was built from (it read them once, when it was built)."""
-        plugin, param, full = self._find(path)
-        section, key, _ = split_parameter_path(path)
-        reader = self._built_from.get(f"{section}.{key}")
-        if reader is not None:
-            raise ExperimentError(f"env.{reader} was built from env.{section}.{key}'s parameters (e.g. a filter's walls "
-                                  f"from a done's radius), so they stay as built while the env runs", key=path,
-                                  given=param, allowed="the value in the experiment file")
-        try:
-            plugin.params = type(plugin.params).model_validate({**plugin.params.model_dump(), param: value})
-        except ValidationError as exc:
-            raise ExperimentError(exc.errors()[0]["msg"], key=full, given=value) from None
+        self.parameters.set(path, value)
