@@ -97,7 +97,6 @@ class Pipeline:
         self._reward_keys = [r.key for r in self.rewards]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
-        self._outcome: tuple | None = None  # the latest step's outcomes, found with its done flags
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
         self.teacher: Teacher | None = None  # set by `assemble` where a filter teaches the policy
@@ -151,9 +150,9 @@ class Pipeline:
         """The stages after the simulator moved, the same for a reset and a step."""
         running = ~started
         self._measure(signals, started)
-        flags = self._end_flags(signals, running)
+        flags, outcome = self._end_flags(signals, running)
         terms, reward = self._rewards(signals, flags, running)
-        code, terminated, truncated, any_ended = self._outcomes()
+        code, terminated, truncated, any_ended = self._outcomes(outcome)
         obs = self._observation(signals)
         return obs, reward, terminated, truncated, self._info(signals, started, reward, terms, code, any_ended)
 
@@ -241,9 +240,9 @@ class Pipeline:
                                    self.signal_spaces[sensor.key])
         self.last_signals = signals
 
-    def _end_flags(self, signals: Signals, running: np.ndarray) -> dict[str, np.ndarray]:
+    def _end_flags(self, signals: Signals, running: np.ndarray) -> tuple[dict[str, np.ndarray], tuple]:
         """Each done's (E,) flag (never for a copy that starts now) by key, also as
-        `signals["dones"]`, and from them the step's outcomes (`_outcomes`)."""
+        `signals["dones"]`, and the outcome pass's result on them (for `_outcomes`)."""
         flags = np.empty((len(self.dones), self.num_envs), dtype=bool)  # one done a row
         for row, d in enumerate(self.dones):
             try:
@@ -257,9 +256,9 @@ class Pipeline:
             else:  # the numpy statement, which broadcasts a scalar; anything but (E,) is refused by name
                 flags[row] = self._one_per_copy(np.asarray(flag, dtype=bool) & running, flag, f"dones.{d.key}",
                                                 d.plugin, "a done returns (E,) bool, one flag per copy")
-        self._outcome = outcome_rows(flags, running, self._truncates)  # the rows become flag & running
+        outcome = outcome_rows(flags, running, self._truncates)  # the rows become flag & running
         signals["dones"] = by_key = dict(zip(self._done_keys, flags))
-        return by_key
+        return by_key, outcome
 
     def _rewards(self, signals: Signals, flags: dict[str, np.ndarray], running: np.ndarray):
         """Each term by key (0 for a copy that starts now) and their (E,) sum, which must be finite."""
@@ -299,10 +298,11 @@ class Pipeline:
                                     f"{np.shape(given)}; {contract}")
         return value
 
-    def _outcomes(self):
+    def _outcomes(self, outcome: tuple):
         """(E,) outcome codes (0: running, i: the i-th done, the first listed that fired wins),
-        the terminated and truncated flags, and whether any copy ended; from `_end_flags`."""
-        code, self.needs_reset, terminated, truncated, any_ended = self._outcome
+        the terminated and truncated flags, and whether any copy ended: `outcome`, the pass
+        `_end_flags` ran; the copies that ended restart at the next step."""
+        code, self.needs_reset, terminated, truncated, any_ended = outcome
         return code, terminated, truncated, any_ended
 
     def _observation(self, signals: Signals) -> np.ndarray:
