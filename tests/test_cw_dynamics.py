@@ -92,3 +92,68 @@ def test_the_simulator_hands_out_position_and_velocity_as_contiguous_copies_of_i
     after = sim.state
     assert before["position"].tobytes() == kept.tobytes() and after["position"] is not before["position"]
     np.testing.assert_array_equal(after["velocity"], sim._x[:, 3:])
+
+
+def test_the_simulators_clocks_pass_equals_its_statements_to_the_bit(monkeypatch):
+    """After a step the Sun angle, its direction, the delta-V and the clock come from one
+    compiled pass (`clocks.advanced_clocks`): bit for bit the statements it replaces (wrap of the
+    turned angle, (cos, sin, 0) of it, the delta-V row pass, the clock's add), on angles across
+    and far outside [0, 2 pi), signed zeros and forces far from the thrusters'; anything but
+    float64 (E, 3) forces, or a pass whose trigonometry is one bit off numpy's on this machine,
+    leaves it to those statements (None)."""
+    from plugins.inspection import clocks
+    from plugins.inspection.simulator import delta_v_rows_reference
+    from plugins.inspection.sun import sun_direction_reference, wrap_angle_reference
+
+    rng = np.random.default_rng(12)
+    e = 5_000
+    edges = np.array([0.0, -0.0, 2 * np.pi, np.nextafter(2 * np.pi, 0), 0.0102, 0.0103, -1e-300, 1e300])
+    for angle in (rng.uniform(0.0, 2 * np.pi, e), rng.uniform(-50.0, 50.0, e), edges):
+        force = rng.uniform(-1.0, 1.0, (angle.shape[0], 3)) * rng.choice([1.0, -0.0, 1e-300, 1e200], (angle.shape[0], 3))
+        time = rng.uniform(0.0, 1e4, angle.shape[0])
+        for turn, mass, step in ((N * DT, MASS, DT), (0.0, 0.3, 0.1)):
+            got = clocks.advanced_clocks(angle, turn, force, mass, step, time)
+            assert got is not None
+            wrapped = wrap_angle_reference(angle - turn)
+            expected = (wrapped, sun_direction_reference(wrapped), delta_v_rows_reference(force, mass, step), time + step)
+            for value, reference in zip(got, expected):
+                assert value.tobytes() == reference.tobytes()
+    angle, force, time = rng.uniform(0, 6, 3), rng.uniform(-1, 1, (3, 3)), np.zeros(3)
+    assert clocks.advanced_clocks(angle, 0.01, force.astype(np.float32), 1.0, 1.0, time) is None
+    assert clocks.advanced_clocks(angle, 0.01, force[:2], 1.0, 1.0, time) is None
+    real = clocks._advance
+
+    def one_bit_off(*args):
+        real(*args)
+        args[7][::9, 1] = np.nextafter(args[7][::9, 1], np.inf)  # the direction's sines
+
+    monkeypatch.setattr(clocks, "_advance", one_bit_off)
+    clocks.compiled_clocks_match.cache_clear()
+    try:
+        assert clocks.compiled_clocks_match() is False
+        assert clocks.advanced_clocks(angle, 0.01, force, 1.0, 1.0, time) is None
+    finally:
+        clocks.compiled_clocks_match.cache_clear()
+
+
+def test_the_simulator_steps_the_same_with_and_without_its_clocks_pass(monkeypatch):
+    """Seeded rollouts (restarts included) give the same observations, rewards and info with the
+    clocks pass and with the statements it replaces."""
+    import corl_inspect
+    from plugins.inspection import clocks
+    from tests.conftest import BINARY
+
+    def rollout():
+        env = corl_inspect.make_env(BINARY, num_envs=3, seed=0)
+        obs, _ = env.reset(seed=4)
+        out = [obs.tobytes()]
+        actions = np.random.default_rng(4).uniform(-1, 1, (300, 3, 3))
+        for a in actions:
+            obs, reward, terminated, truncated, info = env.step(a)
+            out += [obs.tobytes(), reward.tobytes(), info["time"].tobytes(), info["sun_direction"].tobytes(),
+                    info["delta_v"].tobytes()]
+        return out
+
+    with_pass = rollout()
+    monkeypatch.setattr(clocks, "compiled_clocks_match", lambda: False)
+    assert rollout() == with_pass

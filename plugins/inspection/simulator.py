@@ -9,6 +9,7 @@ from numba import njit
 from pydantic import Field, model_validator
 
 from corl_inspect.plugin import BuildContext, Params, Simulator
+from plugins.inspection.clocks import advanced_clocks
 from plugins.inspection.cw_dynamics import cw_matrices, cw_step, zero_order_hold
 from plugins.inspection.geometry import float64_rows
 from plugins.inspection.initial_conditions import sample_initial_conditions
@@ -138,8 +139,9 @@ class CWInspectionSimulator(Simulator):
 
     @property
     def state(self) -> dict[str, np.ndarray]:
-        if self._sun_direction is None:  # computed once per step or reset; every step makes new arrays
-            self._sun_direction = sun_direction(self._sun)
+        if self._position is None:  # computed once per step or reset; every step makes new arrays
+            if self._sun_direction is None:  # not made by the step's compiled pass
+                self._sun_direction = sun_direction(self._sun)
             self._position, self._velocity = state_halves(self._x)
         return {
             "position": self._position,
@@ -154,10 +156,16 @@ class CWInspectionSimulator(Simulator):
         force = controls["force"]
         p = self.params
         self._x = cw_step(self._x, force, self._ad, self._bd)
-        self._sun = wrap_angle(self._sun - p.mean_motion * p.step_size)
-        self._dv = delta_v_rows(force, p.mass, p.step_size)
-        self._time = self._time + p.step_size
-        self._sun_direction = None
+        sun_step = p.mean_motion * p.step_size
+        clocks = advanced_clocks(self._sun, sun_step, force, p.mass, p.step_size, self._time)  # one compiled pass
+        if clocks is not None:
+            self._sun, self._sun_direction, self._dv, self._time = clocks
+            self._position = None  # the halves: made when the state is first read
+        else:  # the statements the pass is held to
+            self._sun = wrap_angle(self._sun - sun_step)
+            self._dv = delta_v_rows(force, p.mass, p.step_size)
+            self._time = self._time + p.step_size
+            self._sun_direction = self._position = None
 
     def reset(self, mask: np.ndarray, rng: np.random.Generator, options: dict[str, Any] | None) -> None:
         if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
@@ -183,7 +191,7 @@ class CWInspectionSimulator(Simulator):
             {"position": position, "velocity": velocity, "sun_angle": sun}[key][...] = given
         self._x, self._sun, self._dv, self._time = _placed_starts(
             mask, position, velocity, wrap_angle(sun), self._x, self._sun, self._dv, self._time)
-        self._sun_direction = None
+        self._sun_direction = self._position = None
 
 
 @njit(cache=True, nogil=True)
