@@ -2,7 +2,9 @@
 import numpy as np
 import pytest
 
-from plugins.inspection.geometry import closest_approach, in_view, norm_rows, norm_rows_reference, range_rate, ray_sphere_hits
+from plugins.inspection.geometry import (
+    closest_approach, in_view, norm_rows, norm_rows_above, norm_rows_below, norm_rows_reference, range_rate, ray_sphere_hits,
+)
 from plugins.inspection import compiled_trig, initial_conditions, sun
 from plugins.inspection.initial_conditions import direction_from_angles, vectors_from_uniforms, vectors_from_uniforms_reference
 from plugins.inspection.illumination import binary_lit
@@ -132,6 +134,13 @@ def test_compiled_wrap_and_norm_equal_their_numpy_statements_to_the_bit():
     with np.errstate(over="ignore", invalid="ignore"):
         for v in (state[:, :3], state[:, 3:], state[:, :3] * 1e-160, state[:, :3] * 1e155, specials, state[:0, :3]):
             assert norm_rows(v).tobytes() == norm_rows_reference(v).tobytes()
+            lengths = norm_rows_reference(v)
+            for bound in (1.0, 15.0, float(lengths[0]) if len(lengths) else 2.0, np.inf):  # a row's own length: the edge
+                assert np.array_equal(norm_rows_below(v, bound), lengths < bound)
+                assert np.array_equal(norm_rows_above(v, bound), lengths > bound)
+                assert norm_rows_below(v, bound).dtype == np.bool_
+    assert np.array_equal(norm_rows_below(state[:5, :3].astype(np.float32), np.float32(1.0)),
+                          norm_rows_reference(state[:5, :3].astype(np.float32)) < np.float32(1.0))  # numpy's statements
 
 
 @pytest.mark.parametrize("bad", [0, -5])

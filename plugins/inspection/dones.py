@@ -6,7 +6,7 @@ from pydantic import Field
 
 from corl_inspect.plugin import BuildContext, ComponentKey, Done, Params, ReadsSource, SignalRef, Signals, read_signal
 from plugins.inspection.chief import SphericalChief
-from plugins.inspection.geometry import norm_rows
+from plugins.inspection.geometry import norm_rows_above, norm_rows_below
 
 
 class CrashParams(Params):
@@ -27,7 +27,7 @@ class Crash(ReadsSource, Done):
         self._chief_radius = context.simulator.chief_radius
 
     def check(self, signals: Signals) -> np.ndarray:
-        return norm_rows(read_signal(signals, self.params.source)) < self._chief_radius + self.params.buffer
+        return norm_rows_below(read_signal(signals, self.params.source), self._chief_radius + self.params.buffer)
 
 
 class LostParams(Params):
@@ -43,7 +43,7 @@ class Lost(ReadsSource, Done):
     tunable = ("max_distance",)
 
     def check(self, signals: Signals) -> np.ndarray:
-        return norm_rows(read_signal(signals, self.params.source)) > self.params.max_distance
+        return norm_rows_above(read_signal(signals, self.params.source), self.params.max_distance)
 
 
 class AllInspectedParams(Params):

@@ -44,6 +44,33 @@ def norm_rows(a: np.ndarray) -> np.ndarray:
     return out
 
 
+def norm_rows_below(a: np.ndarray, bound: float) -> np.ndarray:
+    """(E,) bool: `norm_rows(a) < bound`, the lengths and the comparison in one compiled pass
+    for float64 rows (the two statements otherwise)."""
+    return _norm_rows_compared(a, bound, below=True)
+
+
+def norm_rows_above(a: np.ndarray, bound: float) -> np.ndarray:
+    """(E,) bool: `norm_rows(a) > bound`, as `norm_rows_below`."""
+    return _norm_rows_compared(a, bound, below=False)
+
+
+def _norm_rows_compared(a: np.ndarray, bound: float, below: bool) -> np.ndarray:
+    if not float64_rows(a) or type(bound) is not float:
+        length = norm_rows(a)
+        return length < bound if below else length > bound
+    out = np.empty(a.shape[0], dtype=np.bool_)
+    _norm_rows_compare(a, bound, below, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _norm_rows_compare(a, bound, below, out):  # pragma: no cover - compiled
+    for i in range(a.shape[0]):
+        length = np.sqrt(a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1] + a[i, 2] * a[i, 2])
+        out[i] = length < bound if below else length > bound
+
+
 def norm_rows_reference(a: np.ndarray) -> np.ndarray:
     """`norm_rows` in numpy: the square root of `dot_rows(a, a)`."""
     return np.sqrt(dot_rows(a, a))
