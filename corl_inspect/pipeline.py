@@ -97,6 +97,7 @@ class Pipeline:
         self._reward_keys = [r.key for r in self.rewards]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
+        self._restarting = True  # needs_reset.any(), as the outcome pass found it
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
         self.teacher: Teacher | None = None  # set by `assemble` where a filter teaches the policy
@@ -126,6 +127,7 @@ class Pipeline:
         self.simulator.reset(mask, rng, None)
         self.steps[mask] = 0
         self.needs_reset = self.needs_reset & ~mask
+        self._restarting = bool(self.needs_reset.any())
         self._measure(signals, mask)
         quiet = np.zeros(self.num_envs, dtype=bool)
         signals["dones"] = {d.key: quiet for d in self.dones}  # nothing ends, nothing is paid, at a start
@@ -220,7 +222,7 @@ class Pipeline:
         """The simulator steps every copy, then draws new starts for the copies that restart."""
         self.simulator.step(controls)
         self.steps += 1
-        if started.any():
+        if self._restarting:  # some copy's episode ended at the last step (`started`: those)
             self.simulator.reset(started, rng, None)
             self.steps[started] = 0
 
@@ -303,6 +305,7 @@ class Pipeline:
         the terminated and truncated flags, and whether any copy ended: `outcome`, the pass
         `_end_flags` ran; the copies that ended restart at the next step."""
         code, self.needs_reset, terminated, truncated, any_ended = outcome
+        self._restarting = any_ended
         return code, terminated, truncated, any_ended
 
     def _observation(self, signals: Signals) -> np.ndarray:
@@ -315,16 +318,24 @@ class Pipeline:
         if self.checks.pending:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
-        for o, part, shape in zip(self.observations, parts, self._observation_shapes):
-            if (part.shape if type(part) is np.ndarray else np.shape(part)) != shape:  # never broadcast into every copy
-                raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "
-                                        f"{np.shape(part)}; it declares ({shape[1]},) per copy, so "
-                                        f"{shape} for {self.num_envs} copies")
+        try:
+            shapes = [part.shape for part in parts]
+        except AttributeError:  # a list, a number: numpy's shape of it
+            shapes = [np.shape(part) for part in parts]
+        if shapes != self._observation_shapes:  # never broadcast into every copy
+            self._refuse_shapes(parts)
         # one float32 array, each part cast as astype would (round to nearest), in one call
         obs = np.concatenate(parts, axis=1, dtype=np.float32, casting="unsafe")  # one part at least (schema)
         if not all_finite(obs):
             self._refuse_non_finite(obs)
         return obs
+
+    def _refuse_shapes(self, parts: list) -> None:
+        for o, part, shape in zip(self.observations, parts, self._observation_shapes):
+            if np.shape(part) != shape:
+                raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "
+                                        f"{np.shape(part)}; it declares ({shape[1]},) per copy, so "
+                                        f"{shape} for {self.num_envs} copies")
 
     def _refuse_non_finite(self, obs: np.ndarray) -> None:
         bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
