@@ -1,5 +1,5 @@
-"""The pipeline's compiled passes at the end of a step: the done flags turned into outcome codes,
-and the reward terms summed, each one pass over the copies in place of a few numpy calls per
+"""The pipeline's compiled passes over the copies' bookkeeping: the step counters advanced, the
+done flags turned into outcome codes and the reward terms summed, each one pass over the copies in place of a few numpy calls per
 done or per term (which at E = 1 cost more than the arithmetic). The outputs are allocated by
 the callers and filled here: an array a compiled function makes and returns costs more to hand
 back than numpy takes to make it."""
@@ -81,3 +81,15 @@ def _all_finite(values):  # pragma: no cover - compiled
         for k in range(values.shape[1]):
             finite &= np.isfinite(values[e, k])
     return finite
+
+
+def count_step(steps: np.ndarray, started: np.ndarray) -> None:
+    """The episode step counters (E,) int64 after a step, in place: +1, 0 in the copies `started`
+    (E,) bool (their new episode's first), as `steps += 1; steps[started] = 0`."""
+    _count_step(steps, np.ascontiguousarray(started, dtype=np.bool_))
+
+
+@njit(cache=True, nogil=True)
+def _count_step(steps, started):  # pragma: no cover - compiled
+    for e in range(steps.shape[0]):
+        steps[e] = 0 if started[e] else steps[e] + 1

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from corl_inspect.action_rows import PASSED_DTYPES, zeroed_where_started
-from corl_inspect.end_rows import all_finite, outcome_rows, summed_terms
+from corl_inspect.end_rows import all_finite, count_step, outcome_rows, summed_terms
 from corl_inspect.episodes import EpisodeAccumulator
 from corl_inspect.errors import PluginOutputError
 from corl_inspect.output_checks import OutputChecks
@@ -221,10 +221,9 @@ class Pipeline:
     def _move(self, controls: dict[str, np.ndarray], started: np.ndarray, rng: np.random.Generator) -> None:
         """The simulator steps every copy, then draws new starts for the copies that restart."""
         self.simulator.step(controls)
-        self.steps += 1
+        count_step(self.steps, started)  # in place: +1, 0 where a copy restarts
         if self._restarting:  # some copy's episode ended at the last step (`started`: those)
             self.simulator.reset(started, rng, None)
-            self.steps[started] = 0
 
     def _measure(self, signals: Signals, started: np.ndarray) -> None:
         """The simulator's state, the step count and every sensor's fields, into `signals`."""

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from corl_inspect.end_rows import outcome_rows, summed_terms
+from corl_inspect.end_rows import count_step, outcome_rows, summed_terms
 
 
 @pytest.mark.parametrize("copies", [1, 7, 500])
@@ -114,3 +114,17 @@ def test_all_finite_is_numpys_isfinite_all(dtype):
             broken[where] = bad
             assert all_finite(broken) is False and all_finite(broken[where[0]:where[0] + 1]) is False
     assert all_finite(np.zeros(3)) is True and all_finite(np.array([1.0, np.nan])) is False  # not (E, K): numpy's
+
+
+@pytest.mark.parametrize("copies", [1, 5, 1024])
+def test_count_step_is_add_one_then_zero_where_started(copies):
+    """The step counters after a step: `steps += 1; steps[started] = 0`, in place (the same
+    array: info and signals hand it out)."""
+    rng = np.random.default_rng(copies)
+    steps = rng.integers(0, 1224, copies)
+    started = rng.random(copies) < 0.3
+    expected = steps + 1
+    expected[started] = 0
+    same = steps
+    count_step(steps, started)
+    assert steps is same and steps.dtype == np.int64 and np.array_equal(steps, expected)
