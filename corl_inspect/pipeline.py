@@ -97,7 +97,7 @@ class Pipeline:
         self._reward_keys = [r.key for r in self.rewards]
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.needs_reset = np.ones(num_envs, dtype=bool)
-        self._restarting = True  # needs_reset.any(), as the outcome pass found it
+        self._restarting = True  # needs_reset.any(): set with needs_reset (the outcome pass, restart)
         self.episodes = EpisodeAccumulator(num_envs, metrics)
         self.last_signals: Signals = {}  # the latest step's signals, for recorders (figures); not copied
         self.teacher: Teacher | None = None  # set by `assemble` where a filter teaches the policy
@@ -318,10 +318,10 @@ class Pipeline:
             for o, part, space in zip(self.observations, parts, self._observation_slices):
                 self.checks.array(f"observation.{o.key}", o.plugin, part, space)
         try:
-            shapes = [part.shape for part in parts]
-        except AttributeError:  # a list, a number: numpy's shape of it
-            shapes = [np.shape(part) for part in parts]
-        if shapes != self._observation_shapes:  # never broadcast into every copy
+            wrong = [part.shape for part in parts] != self._observation_shapes  # never broadcast into every copy
+        except AttributeError:  # a list, a number: each part in turn, by numpy's shape of it
+            wrong = True
+        if wrong:
             self._refuse_shapes(parts)
         # one float32 array, each part cast as astype would (round to nearest), in one call
         obs = np.concatenate(parts, axis=1, dtype=np.float32, casting="unsafe")  # one part at least (schema)
@@ -330,6 +330,7 @@ class Pipeline:
         return obs
 
     def _refuse_shapes(self, parts: list) -> None:
+        """A PluginOutputError naming the first part whose shape is not its declared (E, width)."""
         for o, part, shape in zip(self.observations, parts, self._observation_shapes):
             if np.shape(part) != shape:
                 raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "

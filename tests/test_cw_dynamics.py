@@ -1,5 +1,6 @@
 """The exact CW step against independent references: a tight ODE integration and the closed form."""
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from plugins.inspection.cw_dynamics import cw_free_motion, cw_matrices, cw_step, zero_order_hold
@@ -105,6 +106,7 @@ def test_the_simulators_clocks_pass_equals_its_statements_to_the_bit(monkeypatch
     from plugins.inspection.simulator import delta_v_rows_reference
     from plugins.inspection.sun import sun_direction_reference, wrap_angle_reference
 
+    here = clocks.compiled_clocks_match()  # False where numpy's cos or sin round otherwise (an AVX-512 numpy)
     rng = np.random.default_rng(12)
     e = 5_000
     edges = np.array([0.0, -0.0, 2 * np.pi, np.nextafter(2 * np.pi, 0), 0.0102, 0.0103, -1e-300, 1e300])
@@ -113,7 +115,9 @@ def test_the_simulators_clocks_pass_equals_its_statements_to_the_bit(monkeypatch
         time = rng.uniform(0.0, 1e4, angle.shape[0])
         for turn, mass, step in ((N * DT, MASS, DT), (0.0, 0.3, 0.1)):
             got = clocks.advanced_clocks(angle, turn, force, mass, step, time)
-            assert got is not None
+            if not here:
+                assert got is None  # the simulator runs the statements themselves
+                continue
             wrapped = wrap_angle_reference(angle - turn)
             expected = (wrapped, sun_direction_reference(wrapped), delta_v_rows_reference(force, mass, step), time + step)
             for value, reference in zip(got, expected):
@@ -154,6 +158,8 @@ def test_the_simulator_steps_the_same_with_and_without_its_clocks_pass(monkeypat
                     info["delta_v"].tobytes()]
         return out
 
+    if not clocks.compiled_clocks_match():
+        pytest.skip("the clocks pass's trigonometry is not numpy's on this machine: the statements always run")
     with_pass = rollout()
     monkeypatch.setattr(clocks, "compiled_clocks_match", lambda: False)
     assert rollout() == with_pass

@@ -3,7 +3,7 @@
 After a step of `dt` s with forces F (E, 3) N on a deputy of `mass` kg:
 - the Sun angle (E,) rad turns by `-n dt` and is wrapped to [0, 2 pi) (`sun.wrap_angle`);
 - the Sun direction (E, 3) is (cos, sin, 0) of the new angle (`sun.sun_direction`);
-- the step's delta-V (E,) m/s is `(|Fx| + |Fy|) + |Fz|) / mass * dt` (`simulator.delta_v_rows`);
+- the step's delta-V (E,) m/s is `((|Fx| + |Fy|) + |Fz|) / mass * dt` (`simulator.delta_v_rows`);
 - the clock (E,) s advances by dt.
 
 The pass gives each statement's bits: the wrap and the sums are the same operations in the same

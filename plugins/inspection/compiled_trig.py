@@ -1,6 +1,7 @@
 """The check that lets a compiled pass with cosines or sines stand in for its numpy statement.
 
-The compiled passes that take a cosine or a sine (the Sun direction, the starts' directions)
+The compiled passes that take a cosine or a sine (the Sun direction, the starts' directions, the
+simulator's clocks pass)
 call the C library's, as numba does (or a vector library's, where numba finds one); numpy uses
 the C library's on most x86 machines, but its own vector forms where the CPU has them
 (AVX-512), which round differently in the last place. So each such pass is run once per process

@@ -46,7 +46,7 @@ def norm_rows(a: np.ndarray) -> np.ndarray:
 
 def norm_rows_below(a: np.ndarray, bound: float) -> np.ndarray:
     """(E,) bool: `norm_rows(a) < bound`, the lengths and the comparison in one compiled pass
-    for float64 rows (the two statements otherwise)."""
+    for float64 rows and a Python float bound (the two statements otherwise)."""
     return _norm_rows_compared(a, bound, below=True)
 
 

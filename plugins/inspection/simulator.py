@@ -118,7 +118,8 @@ class CWInspectionSimulator(Simulator):
         self._sun = np.zeros(e)
         self._dv = np.zeros(e)
         self._time = np.zeros(e)
-        # made from the state when first read after each step or reset (None: not yet)
+        # the halves made when the state is first read after each step or reset, the Sun direction
+        # by the step's compiled pass or then too (None: not yet)
         self._sun_direction: np.ndarray | None = None
         self._position: np.ndarray | None = None
         self._velocity: np.ndarray | None = None
