@@ -2,9 +2,10 @@
 # and range rate in the observation (tuned_binary_rta_shadow_approach: 1.6 % of 2,000 episodes,
 # seed 0 0.8 %) and the filter as a teacher at weight 1 (tuned_binary_rta_shadow_teacher: seed 0
 # 1.6 % against 3.3 %). Shadow mode and the -0.1 per N penalty as in both; nothing else changed.
-# Trained into runs/row_shadow and evaluated alone (1,000 episodes per seed) and guarded by
-#   .venv/bin/corl-inspect train experiments/tuned_binary_rta_shadow_approach_teacher.yaml --seeds 0 1 --output runs/row_shadow
+# Trained into runs/row_shadow and evaluated alone and guarded (100 episodes per seed) by
+# `make safety-shadow-tuned_binary_rta_shadow_approach_teacher`, alone on 1,000 per seed by
 #   .venv/bin/corl-inspect evaluate runs/row_shadow/tuned_binary_rta_shadow_approach_teacher --episodes 1000
+# (docs/results.md, "Safety"; seeds 0-1 were trained first, seeds 2-9 after them with --resume --seeds).
 name: tuned_binary_rta_shadow_approach_teacher
 description: tuned_binary_rta_shadow_approach with the filter teaching its allowed force (imitation weight 1).
 extends: tuned_binary_rta_shadow_approach.yaml
@@ -13,4 +14,4 @@ algorithm:
   imitation: {filter: rta, weight: 1.0}
 
 training:
-  seeds: [0, 1]
+  seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
