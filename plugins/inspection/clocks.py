@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from plugins.inspection.compiled_trig import same_bits, trig_sample
-from plugins.inspection.sun import TWO_PI, sun_direction_reference, wrap_angle_reference
+from plugins.inspection.sun import sun_direction_reference, wrap_angle_reference, wrapped
 
 
 def advanced_clocks(sun_angle: np.ndarray, sun_step: float, force: np.ndarray, mass: float, step_size: float,
@@ -44,30 +44,14 @@ def compiled_clocks_match() -> bool:
     e = sample.shape[0]
     angle, direction, delta_v, clock = np.empty(e), np.empty((e, 3)), np.empty(e), np.empty(e)
     _advance(sample, 0.0, np.zeros((e, 3)), 1.0, 1.0, np.zeros(e), angle, direction, delta_v, clock)
-    wrapped = wrap_angle_reference(sample - 0.0)
-    return same_bits(angle, wrapped) and same_bits(direction, sun_direction_reference(wrapped))
-
-
-@njit(cache=True, nogil=True)
-def _wrapped(a):  # pragma: no cover - compiled
-    """`wrap_angle_reference` of one angle: numpy's float remainder (C's fmod moved into the
-    divisor's sign, a zero made +0), then 2 pi itself to 0 (`sun._wrap`, one value)."""
-    if -TWO_PI < a < TWO_PI:
-        m = a + TWO_PI if a < 0.0 else a + 0.0
-    else:
-        m = np.fmod(a, TWO_PI)
-        if m != 0.0:
-            if m < 0.0:
-                m += TWO_PI
-        else:
-            m = 0.0
-    return 0.0 if m >= TWO_PI else m
+    expected = wrap_angle_reference(sample - 0.0)
+    return same_bits(angle, expected) and same_bits(direction, sun_direction_reference(expected))
 
 
 @njit(cache=True, nogil=True)
 def _advance(sun_angle, sun_step, force, mass, step_size, time, angle, direction, delta_v, clock):  # pragma: no cover
     for i in range(sun_angle.shape[0]):
-        a = _wrapped(sun_angle[i] - sun_step)
+        a = wrapped(sun_angle[i] - sun_step)
         angle[i] = a
         direction[i, 0] = np.cos(a)
         direction[i, 1] = np.sin(a)

@@ -43,15 +43,24 @@ def _wrap(angle, out):  # pragma: no cover - compiled
         outside |= not (-TWO_PI < a < TWO_PI)
     if outside:
         for i in range(angle.shape[0]):
-            a = angle[i]
-            if not (-TWO_PI < a < TWO_PI):
-                m = np.fmod(a, TWO_PI)
-                if m != 0.0:
-                    if m < 0.0:
-                        m += TWO_PI
-                else:
-                    m = 0.0
-                out[i] = 0.0 if m >= TWO_PI else m
+            if not (-TWO_PI < angle[i] < TWO_PI):
+                out[i] = wrapped(angle[i])
+
+
+@njit(cache=True, nogil=True)
+def wrapped(a):  # pragma: no cover - compiled
+    """`wrap_angle_reference` of one angle, compiled: numpy's float remainder (C's fmod moved
+    into the divisor's sign, a zero made +0), then 2 pi itself to 0."""
+    if -TWO_PI < a < TWO_PI:
+        m = a + TWO_PI if a < 0.0 else a + 0.0
+    else:
+        m = np.fmod(a, TWO_PI)
+        if m != 0.0:
+            if m < 0.0:
+                m += TWO_PI
+        else:
+            m = 0.0
+    return 0.0 if m >= TWO_PI else m
 
 
 def sun_direction(angle: np.ndarray) -> np.ndarray:
