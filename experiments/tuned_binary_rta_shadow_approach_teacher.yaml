@@ -5,7 +5,8 @@
 # Trained into runs/row_shadow and evaluated alone and guarded (100 episodes per seed) by
 # `make safety-shadow-tuned_binary_rta_shadow_approach_teacher`, alone on 1,000 per seed by
 #   .venv/bin/corl-inspect evaluate runs/row_shadow/tuned_binary_rta_shadow_approach_teacher --episodes 1000
-# (docs/results.md, "Safety"; seeds 0-1 were trained first, seeds 2-9 after them with --resume --seeds).
+# (docs/results.md, "Safety"; 2026-12-22: seeds 0-1 trained first, 2-5 after them with --resume --seeds,
+# 6-9 stopped near their start; the make target goes on from their checkpoints).
 name: tuned_binary_rta_shadow_approach_teacher
 description: tuned_binary_rta_shadow_approach with the filter teaching its allowed force (imitation weight 1).
 extends: tuned_binary_rta_shadow_approach.yaml
