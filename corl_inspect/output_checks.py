@@ -4,8 +4,9 @@
 every step (for debugging a plugin), `never` not at all. What is checked: a dict of fields holds
 exactly the declared fields; each array has the shape (E, *declared shape), a numeric dtype, no
 NaN and no value outside the declared bounds; a reward is (E,) float; a done is (E,) bool. A
-non-finite reward is refused every step whatever the setting (`refuse_non_finite_reward`),
-since it would turn returns into NaN without a word.
+non-finite reward, a non-finite observation and an observation part of the wrong shape are
+refused every step whatever the setting (the `refuse_*` methods, called by the pipeline when its
+own cheap test fails), since they would turn returns into NaN, or mix up copies, without a word.
 """
 from __future__ import annotations
 
@@ -96,6 +97,24 @@ class OutputChecks:
         raise PluginOutputError(f"the reward terms {', '.join(f'env.rewards.{k}' for k in terms)} are finite but "
                                 f"their sum overflows (to {float(total[bad[0]])}) in copies {bad[:8].tolist()}; "
                                 f"each term must stay far below 1e308")
+
+    def refuse_observation_shapes(self, parts: list, outputs: list, shapes: list[tuple[int, int]]) -> None:
+        """Called when the observation parts' shapes are not their declared (E, width) `shapes`
+        (`parts`: the keyed plugins): names the first that is not (never broadcast into every copy)."""
+        for part, out, shape in zip(parts, outputs, shapes):
+            if np.shape(out) != shape:
+                raise PluginOutputError(f"{self.named('observation.' + part.key, part.plugin)} has shape "
+                                        f"{np.shape(out)}; it declares ({shape[1]},) per copy, so "
+                                        f"{shape} for {self.num_envs} copies")
+
+    def refuse_non_finite_observation(self, parts: list, edges: np.ndarray, obs: np.ndarray) -> None:
+        """Called when the float32 observation is not finite: names the part (its columns end at
+        `edges`) of the first such column, and the copies."""
+        bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
+        part = parts[int(np.searchsorted(edges, bad_columns[0], side="right"))]
+        copies = np.flatnonzero(~np.isfinite(obs).all(axis=1))
+        raise PluginOutputError(f"{self.named('observation.' + part.key, part.plugin)} is NaN or inf (as "
+                                f"float32) in copies {copies[:8].tolist()}: the slice computed a non-finite value")
 
     def named(self, where: str, plugin: object) -> str:
         """'experiments/x.yaml: env.sensors.camera (plugin 'inspection_camera')'."""

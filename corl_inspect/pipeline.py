@@ -322,27 +322,12 @@ class Pipeline:
         except AttributeError:  # a list, a number: each part in turn, by numpy's shape of it
             wrong = True
         if wrong:
-            self._refuse_shapes(parts)
+            self.checks.refuse_observation_shapes(self.observations, parts, self._observation_shapes)
         # one float32 array, each part cast as astype would (round to nearest), in one call
         obs = np.concatenate(parts, axis=1, dtype=np.float32, casting="unsafe")  # one part at least (schema)
         if not all_finite(obs):
-            self._refuse_non_finite(obs)
+            self.checks.refuse_non_finite_observation(self.observations, self._observation_edges, obs)
         return obs
-
-    def _refuse_shapes(self, parts: list) -> None:
-        """A PluginOutputError naming the first part whose shape is not its declared (E, width)."""
-        for o, part, shape in zip(self.observations, parts, self._observation_shapes):
-            if np.shape(part) != shape:
-                raise PluginOutputError(f"{self.checks.named('observation.' + o.key, o.plugin)} has shape "
-                                        f"{np.shape(part)}; it declares ({shape[1]},) per copy, so "
-                                        f"{shape} for {self.num_envs} copies")
-
-    def _refuse_non_finite(self, obs: np.ndarray) -> None:
-        bad_columns = np.flatnonzero(~np.isfinite(obs).all(axis=0))
-        part = self.observations[int(np.searchsorted(self._observation_edges, bad_columns[0], side="right"))]
-        copies = np.flatnonzero(~np.isfinite(obs).all(axis=1))
-        raise PluginOutputError(f"{self.checks.named('observation.' + part.key, part.plugin)} is NaN or inf (as "
-                                f"float32) in copies {copies[:8].tolist()}: the slice computed a non-finite value")
 
     def _info(self, signals: Signals, started: np.ndarray, reward: np.ndarray, terms: dict[str, np.ndarray],
               code: np.ndarray, any_ended: bool = True, restart: bool = False) -> dict[str, Any]:

@@ -23,6 +23,9 @@ ROWS = {  # model -> (policy, filter at evaluation, results folder)
         ("the same policies", "off", "safety/tuned_binary_rta_penalty_without_rta"),
         ("`tuned_binary_rta` (in the loop, no penalty)", "**on**", "safety/tuned_binary_rta"),
         ("the same policies", "off", "safety/tuned_binary_rta_without_rta"),
+        ("`tuned_binary_rta_shadow_approach_teacher` (shadow, -0.1 per N it would correct, range and range rate "
+         "observed, the filter teaching)", "off", "safety/tuned_binary_rta_shadow_approach_teacher"),
+        ("the same policies", "**on**", "safety/tuned_binary_rta_shadow_approach_teacher_with_rta"),
     ],
     "Blinn-Phong": [
         ("`tuned_blinn_phong` (trained without it)", "off", "safety/tuned_blinn_phong_10_seeds"),
