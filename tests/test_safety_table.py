@@ -52,7 +52,8 @@ def test_the_readme_table_pairs_each_recipe_with_and_without_the_filter(table, t
         "seeds": list(range(10)), "episodes_per_seed": 100, "metrics": {"delta_v": {"iqm": 14.68, "ci95": [14.4, 15.0]}},
         "outcome_rates": {"success": 0.925, "crash": 0.051, "lost": 0.021, "timeout": 0.003}}))
     header, rule, *rows = table.readme_rows()
-    assert len(rows) == 6 and header.count("|") == rule.count("|") == 8
+    assert len(rows) == sum(len(pairs) for pairs in table.ROWS.values()) // 2  # one per recipe
+    assert header.count("|") == rule.count("|") == 8
     assert rows[0] == "| binary: `tuned_binary` (trained without it) | 97.6 % | 2.4 % | 9.61 | 92.5 % | 5.1 % | 2.1 % |"
     assert rows[1].startswith("| binary: `tuned_binary_rta_penalty` (in the loop, -0.1 per N corrected) | not yet run |")
     assert all(r.count("|") == 8 for r in rows)
