@@ -1,6 +1,6 @@
 """The pipeline's compiled passes over the copies' bookkeeping: the step counters advanced, the
-done flags turned into outcome codes and the reward terms summed, each one pass over the copies in place of a few numpy calls per
-done or per term (which at E = 1 cost more than the arithmetic). The outputs are allocated by
+done flags turned into outcome codes and the reward terms summed, each one pass over the copies
+in place of a few numpy calls per done or per term (which at E = 1 cost more than the arithmetic). The outputs are allocated by
 the callers and filled here: an array a compiled function makes and returns costs more to hand
 back than numpy takes to make it."""
 from __future__ import annotations
